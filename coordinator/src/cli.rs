@@ -1,0 +1,126 @@
+//! The command line: clap's raw values, then the commands.
+
+use std::path::PathBuf;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use shared::lcp::Method;
+
+/// Marks an error as the user's input being wrong (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("bad input")]
+pub struct BadInput;
+
+/// Distributed parameter sweeps of the taker-in tuft-carding simulation.
+#[derive(Parser, Debug)]
+#[command(name = "tuftsweep", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Linear complementarity problems: solve one, check a collection, benchmark the methods.
+    Lcp {
+        #[command(subcommand)]
+        command: LcpCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum LcpCommand {
+    /// Solve one LCP from a file (Siconos `.dat`, or Matrix Market `.mtx` with `--q`).
+    Solve {
+        /// The problem file.
+        problem: PathBuf,
+        /// The q vector (one value per line), for Matrix Market problems.
+        #[arg(long)]
+        q: Option<PathBuf>,
+        /// The method.
+        #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
+        method: MethodArg,
+        /// Natural-map error tolerance.
+        #[arg(long, default_value_t = 1e-5)]
+        tol: f64,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Solve every `.dat` problem of a folder and compare with its `reference_solutions.json`.
+    /// Exits 1 if a feasible problem is not solved to the tolerance or an infeasible one is not
+    /// reported infeasible.
+    Check {
+        /// The folder (e.g. ../shared/lcp-problems/siconos).
+        dir: PathBuf,
+        /// Natural-map error tolerance.
+        #[arg(long, default_value_t = 1e-8)]
+        tol: f64,
+        /// The method.
+        #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
+        method: MethodArg,
+    },
+    /// Benchmark auto, FB Newton, PGS and Lemke on seeded synthetic friction LCPs.
+    Bench {
+        /// Number of problems.
+        #[arg(long, default_value_t = 200)]
+        count: usize,
+        /// Smallest size, unknowns.
+        #[arg(long, default_value_t = 30)]
+        min_n: usize,
+        /// Largest size, unknowns.
+        #[arg(long, default_value_t = 3000)]
+        max_n: usize,
+        /// Seed of the set.
+        #[arg(long, default_value_t = 2026)]
+        seed: u64,
+        /// Per method and problem, give up after this many seconds.
+        #[arg(long, default_value_t = 20.0)]
+        time_limit: f64,
+        /// Lemke is skipped above this size (its pivots cost O(n²) each).
+        #[arg(long, default_value_t = 1500)]
+        lemke_max_n: usize,
+        /// Write per-problem rows to this CSV file.
+        #[arg(long)]
+        csv: Option<PathBuf>,
+    },
+}
+
+/// The `--method` values.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum MethodArg {
+    /// Newton, then proximal Newton, then Lemke + polish.
+    Auto,
+    /// Fischer–Burmeister Newton alone.
+    FbNewton,
+    /// Lemke alone.
+    Lemke,
+    /// Projected Gauss–Seidel alone.
+    Pgs,
+}
+
+impl From<MethodArg> for Method {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Auto => Method::Auto,
+            MethodArg::FbNewton => Method::FbNewton,
+            MethodArg::Lemke => Method::Lemke,
+            MethodArg::Pgs => Method::Pgs,
+        }
+    }
+}
+
+/// Runs the command.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Lcp { command } => match command {
+            LcpCommand::Solve { problem, q, method, tol, json } => {
+                crate::lcp_cmd::solve(&problem, q.as_deref(), method.into(), tol, json)
+            }
+            LcpCommand::Check { dir, tol, method } => crate::lcp_cmd::check(&dir, tol, method.into()),
+            LcpCommand::Bench { count, min_n, max_n, seed, time_limit, lemke_max_n, csv } => {
+                let plan = crate::lcp_cmd::bench::Plan { count, min_n, max_n, seed, time_limit, lemke_max_n, csv };
+                crate::lcp_cmd::bench::run(&plan)
+            }
+        },
+    }
+}

@@ -1,0 +1,118 @@
+//! `tuftsweep lcp …`: solve one problem, check a collection against its references, benchmark.
+
+pub mod bench;
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::{bail, Context};
+use shared::lcp::io::read_problem;
+use shared::lcp::{solve as solve_lcp, Method, SolveOptions, Status};
+
+use crate::cli::BadInput;
+
+/// Options for `method` at tolerance `tol`.
+pub fn options(method: Method, tol: f64) -> SolveOptions {
+    SolveOptions { method, tol, ..SolveOptions::default() }
+}
+
+/// `tuftsweep lcp solve`.
+pub fn solve(problem: &Path, q: Option<&Path>, method: Method, tol: f64, json: bool) -> anyhow::Result<()> {
+    if !(tol > 0.0 && tol.is_finite()) {
+        return Err(anyhow::Error::new(BadInput).context(format!("--tol: expected a positive number, found {tol}")));
+    }
+    let lcp = read_problem(problem, q).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?;
+    let report = solve_lcp(&lcp, &options(method, tol));
+    let mut out = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer(&mut out, &report)?;
+        writeln!(out)?;
+    } else {
+        writeln!(out, "n          {}", report.n)?;
+        writeln!(out, "status     {}", status_name(report.status))?;
+        writeln!(out, "error      {:.3e} (tolerance {:.1e})", report.error, report.tol)?;
+        writeln!(out, "method     {}", serde_json::to_string(&report.method)?.trim_matches('"'))?;
+        writeln!(out, "iterations {}", report.iterations)?;
+        writeln!(out, "seconds    {:.6}", report.seconds)?;
+        for s in &report.stages {
+            writeln!(
+                out,
+                "  stage {:<15} {:>6} it  {:<18} error {:.3e}  {:.6} s",
+                serde_json::to_string(&s.method)?.trim_matches('"'),
+                s.iterations,
+                serde_json::to_string(&s.termination)?.trim_matches('"'),
+                s.error,
+                s.seconds
+            )?;
+        }
+        writeln!(out, "z          {:?}", report.z)?;
+    }
+    Ok(())
+}
+
+fn status_name(s: Status) -> &'static str {
+    match s {
+        Status::Converged => "converged",
+        Status::Infeasible => "infeasible",
+        Status::NotConverged => "not_converged",
+    }
+}
+
+/// `tuftsweep lcp check DIR`.
+pub fn check(dir: &Path, tol: f64, method: Method) -> anyhow::Result<()> {
+    let refs_path = dir.join("reference_solutions.json");
+    let refs_text = std::fs::read_to_string(&refs_path)
+        .with_context(|| format!("{}: cannot read the reference solutions", refs_path.display()))
+        .context(BadInput)?;
+    let refs: BTreeMap<String, serde_json::Value> = serde_json::from_str(&refs_text)
+        .with_context(|| format!("{}: expected a JSON object mapping file names to references", refs_path.display()))
+        .context(BadInput)?;
+    let mut files: Vec<_> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list the folder", dir.display()))
+        .context(BadInput)?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "dat"))
+        .collect();
+    files.sort();
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "| problem | n | expected | status | error | method | iterations | seconds | ok |")?;
+    writeln!(out, "|---|---|---|---|---|---|---|---|---|")?;
+    let mut failures = Vec::new();
+    for f in &files {
+        let name = f.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let lcp = read_problem(f, None).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?;
+        let report = solve_lcp(&lcp, &options(method, tol));
+        let expected = match refs.get(&name) {
+            Some(r) if r.get("z_ref").is_some() => Some(Status::Converged),
+            Some(_) => Some(Status::Infeasible),
+            None => None,
+        };
+        let ok = match expected {
+            Some(Status::Converged) => report.status == Status::Converged && report.error <= tol,
+            Some(s) => report.status == s,
+            None => true,
+        };
+        if !ok {
+            failures.push(name.clone());
+        }
+        writeln!(
+            out,
+            "| {} | {} | {} | {} | {:.2e} | {} | {} | {:.2e} | {} |",
+            name,
+            report.n,
+            expected.map_or("no reference", status_name),
+            status_name(report.status),
+            report.error,
+            serde_json::to_string(&report.method)?.trim_matches('"'),
+            report.iterations,
+            report.seconds,
+            if ok { "yes" } else { "NO" }
+        )?;
+    }
+    writeln!(out, "\n{} passed, {} failed", files.len() - failures.len(), failures.len())?;
+    if !failures.is_empty() {
+        bail!("{} problem(s) not solved as expected at tolerance {tol:e}: {}", failures.len(), failures.join(", "));
+    }
+    Ok(())
+}

@@ -1,0 +1,23 @@
+//! `tuftsweep`: the user-facing binary. Parse, install logging, run, map the error to an exit
+//! code (2 for bad input, 1 for anything else).
+
+use clap::Parser;
+
+mod cli;
+mod lcp_cmd;
+
+fn main() -> std::process::ExitCode {
+    let args = cli::Cli::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
+        .init();
+    match cli::run(args) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            let bad_input = e.chain().any(|c| c.downcast_ref::<cli::BadInput>().is_some());
+            std::process::ExitCode::from(if bad_input { 2 } else { 1 })
+        }
+    }
+}

@@ -1,0 +1,309 @@
+//! The Newton system `H d = r` with `H = diag(a) + diag(b) (M + εI)`, solved with faer.
+//!
+//! Dense partial-pivot LU for small or dense problems; sparse LU for large sparse ones, with the
+//! symbolic factorisation computed once per pattern (the pattern of M plus the diagonal) and
+//! only the numeric factorisation redone per Newton iteration (SOLVER.md's measurements: dense LU
+//! to ~1000 unknowns, sparse beyond when the coupling is local). All scratch is allocated when
+//! the solver is built; `solve` does not allocate on the dense path. faer's sparse numeric
+//! factorisation keeps its own buffers in `NumericLu`, which it grows on the first call and then
+//! reuses.
+
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::lu::partial_pivoting::{factor, solve as dense_solve};
+use faer::perm::PermRef;
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, MatMut, Par};
+
+use crate::lcp::matrix::Matrix;
+use crate::lcp::Real;
+
+/// The Newton matrix was numerically singular (or its solution not finite).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Singular;
+
+/// Problems up to this size always use dense LU.
+const DENSE_MAX_N: usize = 400;
+/// Above `DENSE_MAX_N`, dense LU is still used when M has more than this fraction of entries.
+const DENSE_MIN_FILL: f64 = 0.10;
+/// A pivot smaller than this times the largest one marks the dense factor singular.
+const PIVOT_RATIO: Real = 1e-13;
+
+/// Which factorisation a solver uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Factorisation {
+    /// Dense partial-pivot LU.
+    Dense,
+    /// Sparse LU with a reused symbolic factorisation.
+    Sparse,
+}
+
+/// Chooses the factorisation by size and fill.
+pub(crate) fn choose(m: &Matrix) -> Factorisation {
+    let n = m.nrows();
+    let fill = m.nnz() as f64 / (n as f64 * n as f64).max(1.0);
+    if n <= DENSE_MAX_N || fill > DENSE_MIN_FILL {
+        Factorisation::Dense
+    } else {
+        Factorisation::Sparse
+    }
+}
+
+pub(crate) enum LinSolver {
+    Dense(DenseLu),
+    Sparse(Box<SparseLu>),
+}
+
+impl LinSolver {
+    /// Builds the solver (and all its scratch) for matrices shaped like `m`.
+    pub(crate) fn new(m: &Matrix, kind: Factorisation) -> Self {
+        match kind {
+            Factorisation::Dense => LinSolver::Dense(DenseLu::new(m.nrows())),
+            Factorisation::Sparse => LinSolver::Sparse(Box::new(SparseLu::new(m))),
+        }
+    }
+
+    pub(crate) fn kind(&self) -> Factorisation {
+        match self {
+            LinSolver::Dense(_) => Factorisation::Dense,
+            LinSolver::Sparse(_) => Factorisation::Sparse,
+        }
+    }
+
+    /// Solves `(diag(a) + diag(b)(M + shift·I)) x = rhs` in place.
+    pub(crate) fn solve(
+        &mut self,
+        m: &Matrix,
+        a: &[Real],
+        b: &[Real],
+        shift: Real,
+        rhs: &mut [Real],
+    ) -> Result<(), Singular> {
+        match self {
+            LinSolver::Dense(d) => d.solve(m, a, b, shift, rhs),
+            LinSolver::Sparse(s) => s.solve(m, a, b, shift, rhs),
+        }?;
+        if rhs.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(Singular)
+        }
+    }
+}
+
+pub(crate) struct DenseLu {
+    n: usize,
+    h: Vec<Real>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    mem: MemBuffer,
+}
+
+impl DenseLu {
+    fn new(n: usize) -> Self {
+        let req = StackReq::any_of(&[
+            factor::lu_in_place_scratch::<usize, Real>(n, n, Par::Seq, Default::default()),
+            dense_solve::solve_in_place_scratch::<usize, Real>(n, 1, Par::Seq),
+        ]);
+        Self { n, h: vec![0.0; n * n], perm: vec![0; n], perm_inv: vec![0; n], mem: MemBuffer::new(req) }
+    }
+
+    fn solve(&mut self, m: &Matrix, a: &[Real], b: &[Real], shift: Real, rhs: &mut [Real]) -> Result<(), Singular> {
+        let n = self.n;
+        self.h.fill(0.0);
+        let h = &mut self.h;
+        m.for_each_col(|j, rows, vals| {
+            let col = &mut h[j * n..(j + 1) * n];
+            match rows {
+                None => col.iter_mut().zip(vals).zip(b).for_each(|((c, &v), &bi)| *c = bi * v),
+                Some(rows) => rows.iter().zip(vals).for_each(|(&i, &v)| col[i] = b[i] * v),
+            }
+        });
+        for i in 0..n {
+            h[i + i * n] += a[i] + b[i] * shift;
+        }
+        let mut hm = MatMut::from_column_major_slice_mut(h.as_mut_slice(), n, n);
+        let stack = MemStack::new(&mut self.mem);
+        factor::lu_in_place(hm.rb_mut(), &mut self.perm, &mut self.perm_inv, Par::Seq, stack, Default::default());
+        let (mut lo, mut hi) = (Real::INFINITY, 0.0 as Real);
+        for i in 0..n {
+            let u = hm[(i, i)].abs();
+            lo = lo.min(u);
+            hi = hi.max(u);
+        }
+        if !(lo > PIVOT_RATIO * hi) {
+            return Err(Singular);
+        }
+        let perm = PermRef::new_checked(&self.perm, &self.perm_inv, n);
+        let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        let stack = MemStack::new(&mut self.mem);
+        dense_solve::solve_in_place(hm.rb(), hm.rb(), perm, rhs, Par::Seq, stack);
+        Ok(())
+    }
+}
+
+pub(crate) struct SparseLu {
+    n: usize,
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    numeric: NumericLu<usize, Real>,
+    values: Vec<Real>,
+    /// For each stored entry of M (in M's column order), its slot in `values`.
+    m_slot: Vec<usize>,
+    /// For each i, the slot of H's (i, i) entry.
+    diag_slot: Vec<usize>,
+    mem: MemBuffer,
+    /// Set when the symbolic analysis failed; every solve then reports singular.
+    broken: bool,
+}
+
+impl SparseLu {
+    fn new(m: &Matrix) -> Self {
+        let n = m.nrows();
+        // Pattern of H = pattern(M) ∪ diagonal, sorted by row within each column.
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let mut row_idx = Vec::with_capacity(m.nnz() + n);
+        let mut m_slot = Vec::with_capacity(m.nnz());
+        let mut diag_slot = vec![0; n];
+        col_ptr.push(0);
+        m.for_each_col(|j, rows, vals| {
+            let mut diag_done = false;
+            for k in 0..vals.len() {
+                let i = rows.map_or(k, |r| r[k]);
+                if i > j && !diag_done {
+                    diag_slot[j] = row_idx.len();
+                    row_idx.push(j);
+                    diag_done = true;
+                }
+                if i == j {
+                    diag_done = true;
+                    diag_slot[j] = row_idx.len();
+                }
+                m_slot.push(row_idx.len());
+                row_idx.push(i);
+            }
+            if !diag_done {
+                diag_slot[j] = row_idx.len();
+                row_idx.push(j);
+            }
+            col_ptr.push(row_idx.len());
+        });
+        let nnz = row_idx.len();
+        let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let analysed = factorize_symbolic_lu(pattern.as_ref(), Default::default());
+        let broken = analysed.is_err();
+        let symbolic = match analysed {
+            Ok(s) => s,
+            // A 1×1 identity pattern always analyses; keep a valid object to stay total.
+            Err(_) => {
+                let one = SymbolicSparseColMat::new_checked(1, 1, vec![0, 1], None, vec![0]);
+                factorize_symbolic_lu(one.as_ref(), Default::default()).unwrap_or_else(|_| unreachable!())
+            }
+        };
+        let req = StackReq::any_of(&[
+            symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
+            symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
+        ]);
+        Self {
+            n,
+            pattern,
+            symbolic,
+            numeric: NumericLu::new(),
+            values: vec![0.0; nnz],
+            m_slot,
+            diag_slot,
+            mem: MemBuffer::new(req),
+            broken,
+        }
+    }
+
+    fn solve(&mut self, m: &Matrix, a: &[Real], b: &[Real], shift: Real, rhs: &mut [Real]) -> Result<(), Singular> {
+        if self.broken {
+            return Err(Singular);
+        }
+        self.values.fill(0.0);
+        let (values, m_slot) = (&mut self.values, &self.m_slot);
+        let mut k = 0;
+        m.for_each_col(|_, rows, vals| {
+            for (idx, &v) in vals.iter().enumerate() {
+                let i = rows.map_or(idx, |r| r[idx]);
+                values[m_slot[k]] = b[i] * v;
+                k += 1;
+            }
+        });
+        for i in 0..self.n {
+            values[self.diag_slot[i]] += a[i] + b[i] * shift;
+        }
+        let h = SparseColMatRef::new(self.pattern.as_ref(), &self.values);
+        let stack = MemStack::new(&mut self.mem);
+        let lu = self
+            .symbolic
+            .factorize_numeric_lu(&mut self.numeric, h, Par::Seq, stack, Default::default())
+            .map_err(|_| Singular)?;
+        let rhs = MatMut::from_column_major_slice_mut(rhs, self.n, 1);
+        let stack = MemStack::new(&mut self.mem);
+        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, stack);
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lcp::matrix::{CscMatrix, DenseMatrix};
+    use crate::rng::Rng;
+
+    /// A random sparse, diagonally dominated matrix of size n.
+    fn banded(n: usize, seed: u64) -> DenseMatrix {
+        let mut r = Rng::new(seed);
+        let mut d = DenseMatrix::zeros(n, n);
+        for i in 0..n {
+            for j in i.saturating_sub(3)..(i + 4).min(n) {
+                d.set(i, j, r.range(-1.0, 1.0));
+            }
+            d.set(i, i, 4.0 + r.uniform());
+        }
+        d
+    }
+
+    #[test]
+    fn dense_and_sparse_solve_the_same_system() {
+        let n = 60;
+        let d = banded(n, 3);
+        let dense = Matrix::Dense(d.clone());
+        let sparse = Matrix::Sparse(CscMatrix::from_dense(&d));
+        let mut r = Rng::new(4);
+        let a: Vec<Real> = (0..n).map(|_| r.range(-1.0, 0.0)).collect();
+        let b: Vec<Real> = (0..n).map(|_| r.range(-1.0, -0.5)).collect();
+        let x: Vec<Real> = (0..n).map(|_| r.normal()).collect();
+        // rhs = H x with H = diag(a) + diag(b)(M + 0.5 I).
+        let mut rhs = vec![0.0; n];
+        dense.mul_add(&x, &vec![0.0; n], &mut rhs);
+        for i in 0..n {
+            rhs[i] = b[i] * (rhs[i] + 0.5 * x[i]) + a[i] * x[i];
+        }
+        for (m, kind) in
+            [(&dense, Factorisation::Dense), (&sparse, Factorisation::Sparse), (&sparse, Factorisation::Dense)]
+        {
+            let mut s = LinSolver::new(m, kind);
+            for _ in 0..2 {
+                let mut y = rhs.clone();
+                s.solve(m, &a, &b, 0.5, &mut y).unwrap();
+                let err = y.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, Real::max);
+                // Well-conditioned (diagonally dominant): a few hundred ε is plenty.
+                assert!(err < 1e-12, "{kind:?}: {err}");
+            }
+        }
+    }
+
+    #[test]
+    fn singular_systems_are_reported() {
+        let d = DenseMatrix::from_rows(&[&[1.0, 2.0], &[2.0, 4.0]]);
+        let m = Matrix::Dense(d);
+        let mut s = LinSolver::new(&m, Factorisation::Dense);
+        let mut rhs = vec![1.0, 1.0];
+        assert_eq!(s.solve(&m, &[0.0, 0.0], &[1.0, 1.0], 0.0, &mut rhs), Err(Singular));
+    }
+}

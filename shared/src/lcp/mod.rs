@@ -1,0 +1,28 @@
+//! Linear complementarity problems: find z ≥ 0 with w = M z + q ≥ 0 and zᵀw = 0.
+//!
+//! This module solves *an* LCP and knows nothing of fibres (STYLE.md's dependency rule). It has
+//! problem types ([`Lcp`], [`Matrix`]), readers for the Siconos and Matrix Market formats
+//! ([`io`]), three methods — Fischer–Burmeister semismooth Newton ([`fb_newton`]), Lemke's
+//! complementary pivoting ([`lemke`]) and projected Gauss–Seidel ([`pgs`]) — the solve policy that
+//! combines them ([`policy`]), and a seeded generator of friction LCPs ([`generator`]).
+
+pub mod fb_newton;
+pub mod generator;
+pub mod io;
+pub mod lemke;
+mod linsolve;
+pub mod matrix;
+pub mod pgs;
+pub mod policy;
+pub mod problem;
+pub mod report;
+#[cfg(test)]
+mod testing;
+
+/// The scalar type of all numerics.
+pub type Real = f64;
+
+pub use matrix::{CscMatrix, DenseMatrix, Matrix};
+pub use policy::{solve, Method, SolveOptions};
+pub use problem::{Certificate, Lcp, LcpError};
+pub use report::{SolveReport, Status};

@@ -1,0 +1,222 @@
+//! The solve policy: a correct answer on hard problems, fast where Newton works.
+//!
+//! `auto` (SOLVER.md): (1) FB Newton from the warm start; (2) on failure, proximal-point FB
+//! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) Lemke
+//! with the lexicographic rule, its answer polished by FB Newton; (4) otherwise the best iterate
+//! with an honest status. `infeasible` is reported only on two pieces of evidence together:
+//! Lemke ended on a secondary ray and Newton stopped at a stationary point of ψ (or stagnated)
+//! with the error well above the tolerance. The returned error is always recomputed from the
+//! returned z; `converged` is never reported above the tolerance; z is always finite.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::lcp::fb_newton::{FbNewton, NewtonOutcome, NewtonParams};
+use crate::lcp::lemke::{self, LemkeParams};
+use crate::lcp::pgs::{self, PgsParams};
+use crate::lcp::problem::Lcp;
+use crate::lcp::report::{MethodUsed, SolveReport, Stage, Status, Termination};
+use crate::lcp::Real;
+
+/// Which method `solve` uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The policy: Newton, proximal Newton, Lemke + polish.
+    #[default]
+    Auto,
+    /// FB Newton alone.
+    FbNewton,
+    /// Lemke alone.
+    Lemke,
+    /// Projected Gauss–Seidel alone (by blocks when the problem has them).
+    Pgs,
+}
+
+/// Options of a solve. `Default` is the policy at the paper's tolerance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveOptions {
+    /// The method [auto].
+    pub method: Method,
+    /// Natural-map error tolerance [1e-5].
+    pub tol: Real,
+    /// FB Newton's parameters (its `tol` is overridden by `tol`).
+    pub newton: NewtonParams,
+    /// Outer proximal steps at most [12]; ε starts at 1e-2 · max|M_ij| and falls by 10 per step.
+    pub proximal_steps: usize,
+    /// Lemke's parameters.
+    pub lemke: LemkeParams,
+    /// PGS's parameters (its `tol` is overridden by `tol`).
+    pub pgs: PgsParams,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        Self {
+            method: Method::Auto,
+            tol: 1e-5,
+            newton: NewtonParams::default(),
+            proximal_steps: 12,
+            lemke: LemkeParams::default(),
+            pgs: PgsParams::default(),
+        }
+    }
+}
+
+/// Solves from z = 0.
+pub fn solve(lcp: &Lcp, opts: &SolveOptions) -> SolveReport {
+    solve_warm(lcp, &vec![0.0; lcp.n()], opts)
+}
+
+/// Solves from the warm start `z0` (Lemke ignores it).
+pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
+    let start = Instant::now();
+    let mut run = Run { lcp, opts, stages: Vec::new(), best: None, infeasible: false };
+    match opts.method {
+        Method::FbNewton => {
+            let mut fb = FbNewton::new(lcp);
+            run.newton(&mut fb, z0, MethodUsed::FbNewton);
+        }
+        Method::Lemke => {
+            run.lemke();
+        }
+        Method::Pgs => {
+            let p = PgsParams { tol: opts.tol, ..opts.pgs };
+            let t = Instant::now();
+            let out = pgs::solve(lcp, z0, &p);
+            run.record(MethodUsed::Pgs, out.sweeps, out.termination, t, out.z);
+        }
+        Method::Auto => run.auto(z0),
+    }
+    run.finish(start)
+}
+
+struct Run<'a> {
+    lcp: &'a Lcp,
+    opts: &'a SolveOptions,
+    stages: Vec<Stage>,
+    /// Best answer so far: (error, method, z).
+    best: Option<(Real, MethodUsed, Vec<Real>)>,
+    /// Set when the evidence for infeasibility is complete.
+    infeasible: bool,
+}
+
+impl Run<'_> {
+    fn converged(&self) -> bool {
+        self.best.as_ref().is_some_and(|b| b.0 <= self.opts.tol)
+    }
+
+    fn newton_params(&self) -> NewtonParams {
+        NewtonParams { tol: self.opts.tol, ..self.opts.newton }
+    }
+
+    /// Records a stage; its error is recomputed on the original problem from `z`.
+    fn record(
+        &mut self,
+        method: MethodUsed,
+        iterations: usize,
+        termination: Termination,
+        t: Instant,
+        z: Vec<Real>,
+    ) -> Real {
+        let z: Vec<Real> = if z.iter().all(|v| v.is_finite()) { z } else { vec![0.0; self.lcp.n()] };
+        let error = self.lcp.error(&z);
+        self.stages.push(Stage { method, iterations, termination, error, seconds: t.elapsed().as_secs_f64() });
+        if self.best.as_ref().is_none_or(|b| error < b.0) {
+            self.best = Some((error, method, z));
+        }
+        error
+    }
+
+    fn newton(&mut self, fb: &mut FbNewton, z0: &[Real], method: MethodUsed) -> NewtonOutcome {
+        let t = Instant::now();
+        let out = fb.solve(self.lcp, z0, &self.newton_params());
+        self.record(method, out.iterations, out.termination, t, fb.z().to_vec());
+        out
+    }
+
+    fn lemke(&mut self) -> (Termination, Vec<Real>) {
+        let t = Instant::now();
+        let out = lemke::solve(self.lcp, &self.opts.lemke);
+        self.record(MethodUsed::Lemke, out.pivots, out.termination, t, out.z.clone());
+        (out.termination, out.z)
+    }
+
+    fn auto(&mut self, z0: &[Real]) {
+        let lcp = self.lcp;
+        let mut fb = FbNewton::new(lcp);
+        let first = self.newton(&mut fb, z0, MethodUsed::FbNewton);
+        if self.converged() {
+            return;
+        }
+        // Proximal point on M + εI, warm-started from the best point so far.
+        let t = Instant::now();
+        let p = NewtonParams { tol: 0.1 * self.opts.tol, ..self.newton_params() };
+        let mut anchor = self.best.as_ref().map_or_else(|| z0.to_vec(), |b| b.2.clone());
+        let mut eps = 1e-2 * lcp.m.max_abs().max(Real::MIN_POSITIVE);
+        let mut iterations = 0;
+        let mut termination = Termination::MaxIterations;
+        for _ in 0..self.opts.proximal_steps {
+            let out = fb.solve_proximal(lcp, &anchor.clone(), &anchor, eps, &p);
+            iterations += out.iterations;
+            anchor.copy_from_slice(fb.z());
+            if lcp.error(&anchor) <= self.opts.tol {
+                termination = Termination::Converged;
+                break;
+            }
+            eps *= 0.1;
+        }
+        // Finish with a plain Newton pass from the proximal point (fast local convergence).
+        let fin = fb.solve(lcp, &anchor, &self.newton_params());
+        iterations += fin.iterations;
+        if fin.termination == Termination::Converged {
+            termination = Termination::Converged;
+        }
+        self.record(MethodUsed::ProximalNewton, iterations, termination, t, fb.z().to_vec());
+        if self.converged() {
+            return;
+        }
+        // Certified fall-back: Lemke, then polish.
+        let (lemke_end, z) = self.lemke();
+        if lemke_end == Termination::Converged {
+            let t = Instant::now();
+            let out = fb.solve(lcp, &z, &self.newton_params());
+            self.record(MethodUsed::LemkePolished, out.iterations, out.termination, t, fb.z().to_vec());
+        }
+        if !self.converged() && lemke_end == Termination::SecondaryRay {
+            let stationary = matches!(
+                first.termination,
+                Termination::StationaryPoint | Termination::Stagnated | Termination::LineSearchFailed
+            );
+            let far = self.best.as_ref().is_some_and(|b| b.0 > 10.0 * self.opts.tol);
+            if stationary && far {
+                self.infeasible = true;
+            }
+        }
+    }
+
+    fn finish(self, start: Instant) -> SolveReport {
+        let n = self.lcp.n();
+        let (error, method, z) =
+            self.best.unwrap_or_else(|| (self.lcp.error(&vec![0.0; n]), MethodUsed::FbNewton, vec![0.0; n]));
+        let status = if error <= self.opts.tol {
+            Status::Converged
+        } else if self.infeasible {
+            Status::Infeasible
+        } else {
+            Status::NotConverged
+        };
+        SolveReport {
+            n,
+            status,
+            error,
+            tol: self.opts.tol,
+            method,
+            iterations: self.stages.iter().map(|s| s.iterations).sum(),
+            stages: self.stages,
+            seconds: start.elapsed().as_secs_f64(),
+            z,
+        }
+    }
+}
