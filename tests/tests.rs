@@ -1,1 +1,7 @@
+//! End-to-end tests: they run the real `tuftsweep` binary.
+//!
+//! The binary is found through `TUFTSWEEP_BIN`, else beside this test executable
+//! (`target/<profile>/tuftsweep`); build it first (`cargo build --workspace`).
 
+mod common;
+mod lcp_cli;

@@ -48,7 +48,7 @@ pub struct NewtonParams {
     /// |z_i| + |w_i| below this marks index i degenerate [1e-12 · scale].
     pub degenerate_threshold: Real,
     /// Stop as stagnated when neither the best error nor the merit ψ has fallen by half in this
-    /// many iterations [20].
+    /// many iterations [10].
     pub stagnation_window: usize,
     /// Wall-time limit in seconds [none].
     pub time_limit: Option<Real>,
@@ -64,7 +64,7 @@ impl Default for NewtonParams {
             descent_rho: 1e-8,
             descent_p: 2.1,
             degenerate_threshold: 1e-12,
-            stagnation_window: 20,
+            stagnation_window: 10,
             time_limit: None,
         }
     }
@@ -236,7 +236,7 @@ impl FbNewton {
             }
             if any_degenerate {
                 // (M + shift I) e into `grad` (used as scratch here).
-                Self::eval_w(lcp, shift, &vec_zero_view(&mut self.d), &self.tmp, &mut self.grad);
+                Self::eval_w(lcp, shift, vec_zero_view(&mut self.d), &self.tmp, &mut self.grad);
                 for i in 0..n {
                     if self.tmp[i] == 1.0 {
                         let (ga, gb) = fb_gradient(1.0, self.grad[i]);
@@ -267,7 +267,7 @@ impl FbNewton {
             let mut slope = dot(&self.grad, &self.d);
             let dn = norm(&self.d);
             let mut is_gradient = false;
-            if !newton_ok || !(slope <= -p.descent_rho * dn.powf(p.descent_p)) {
+            if !newton_ok || slope.is_nan() || slope > -p.descent_rho * dn.powf(p.descent_p) {
                 self.use_gradient_direction();
                 slope = -gnorm * gnorm;
                 is_gradient = true;

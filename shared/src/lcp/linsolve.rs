@@ -24,9 +24,9 @@ use crate::lcp::Real;
 pub(crate) struct Singular;
 
 /// Problems up to this size always use dense LU.
-const DENSE_MAX_N: usize = 400;
+const DENSE_MAX_N: usize = 100;
 /// Above `DENSE_MAX_N`, dense LU is still used when M has more than this fraction of entries.
-const DENSE_MIN_FILL: f64 = 0.10;
+const DENSE_MIN_FILL: f64 = 0.30;
 /// A pivot smaller than this times the largest one marks the dense factor singular.
 const PIVOT_RATIO: Real = 1e-13;
 
@@ -133,7 +133,7 @@ impl DenseLu {
             lo = lo.min(u);
             hi = hi.max(u);
         }
-        if !(lo > PIVOT_RATIO * hi) {
+        if lo.is_nan() || lo <= PIVOT_RATIO * hi {
             return Err(Singular);
         }
         let perm = PermRef::new_checked(&self.perm, &self.perm_inv, n);

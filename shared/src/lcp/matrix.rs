@@ -91,7 +91,7 @@ impl CscMatrix {
             return None;
         }
         let mut sorted: Vec<(usize, usize, Real)> = triplets.to_vec();
-        sorted.sort_by(|a, b| (a.1, a.0).cmp(&(b.1, b.0)));
+        sorted.sort_by_key(|&(i, j, _)| (j, i));
         let mut col_ptr = vec![0usize; ncols + 1];
         let mut row_idx = Vec::with_capacity(sorted.len());
         let mut values: Vec<Real> = Vec::with_capacity(sorted.len());

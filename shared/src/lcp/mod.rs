@@ -11,6 +11,7 @@ pub mod generator;
 pub mod io;
 pub mod lemke;
 mod linsolve;
+pub use linsolve::Factorisation;
 pub mod matrix;
 pub mod pgs;
 pub mod policy;

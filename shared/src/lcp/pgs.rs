@@ -68,7 +68,7 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
     let mut z: Vec<Real> = z0.iter().map(|&v| if v.is_finite() { v.max(0.0) } else { 0.0 }).collect();
     let mut w = vec![0.0; n];
     lcp.w(&z, &mut w);
-    if sizes.iter().zip(&offsets).any(|(&s, &o)| s == 1 && !(diag[o] > 0.0)) {
+    if sizes.iter().zip(&offsets).any(|(&s, &o)| s == 1 && (diag[o].is_nan() || diag[o] <= 0.0)) {
         let error = natural_map_error(&z, &w, scale);
         return PgsOutcome { termination: Termination::Inapplicable, sweeps: 0, error, z };
     }

@@ -4,8 +4,10 @@
 //! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) Lemke
 //! with the lexicographic rule, its answer polished by FB Newton; (4) otherwise the best iterate
 //! with an honest status. `infeasible` is reported only on two pieces of evidence together:
-//! Lemke ended on a secondary ray and Newton stopped at a stationary point of ψ (or stagnated)
-//! with the error well above the tolerance. The returned error is always recomputed from the
+//! Lemke ended on a secondary ray and Newton stopped at a stationary point of ψ, stagnated or
+//! failed its line search (not merely ran out of iterations or time). For a copositive-plus M the
+//! ray alone is a proof (Cottle, Pang & Stone, Thm 4.4.12); for other matrices it is evidence,
+//! and the report's stages show it. The returned error is always recomputed from the
 //! returned z; `converged` is never reported above the tolerance; z is always finite.
 
 use std::time::Instant;
@@ -184,16 +186,13 @@ impl Run<'_> {
             let out = fb.solve(lcp, &z, &self.newton_params());
             self.record(MethodUsed::LemkePolished, out.iterations, out.termination, t, fb.z().to_vec());
         }
-        if !self.converged() && lemke_end == Termination::SecondaryRay {
-            let stationary = matches!(
-                first.termination,
-                Termination::StationaryPoint | Termination::Stagnated | Termination::LineSearchFailed
-            );
-            let far = self.best.as_ref().is_some_and(|b| b.0 > 10.0 * self.opts.tol);
-            if stationary && far {
-                self.infeasible = true;
-            }
-        }
+        // Infeasibility needs both pieces of evidence: the ray, and Newton stuck (not merely out
+        // of iterations or time) at a non-solution.
+        let newton_stuck = matches!(
+            first.termination,
+            Termination::StationaryPoint | Termination::Stagnated | Termination::LineSearchFailed
+        );
+        self.infeasible = !self.converged() && lemke_end == Termination::SecondaryRay && newton_stuck;
     }
 
     fn finish(self, start: Instant) -> SolveReport {
@@ -220,3 +219,6 @@ impl Run<'_> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,130 @@
+use proptest::prelude::*;
+
+use super::*;
+use crate::lcp::generator::{friction_lcp, FrictionParams};
+use crate::lcp::matrix::{DenseMatrix, Matrix};
+use crate::lcp::report::MethodUsed;
+use crate::lcp::testing::{murty, random_p_matrix_lcp, random_spd_lcp};
+
+fn opts(tol: Real) -> SolveOptions {
+    SolveOptions { tol, ..SolveOptions::default() }
+}
+
+/// The certificate tolerance for an answer with natural-map error ≤ tol: each |min(z_i, w_i)| is
+/// at most tol·max(‖q‖, 1); a product z_i w_i is then bounded by that times the larger of the two
+/// (at most ‖z‖∞ + ‖w‖∞ + 1).
+fn cert_tol(lcp: &Lcp, z: &[Real], tol: Real) -> Real {
+    let mut w = vec![0.0; lcp.n()];
+    lcp.w(z, &mut w);
+    let big = z.iter().chain(&w).fold(1.0 as Real, |a, v| a.max(v.abs()));
+    tol * lcp.error_scale() * big
+}
+
+fn check_report(lcp: &Lcp, r: &SolveReport) {
+    assert!(r.z.iter().all(|v| v.is_finite()), "non-finite z");
+    assert!(r.error.is_finite());
+    assert_eq!(r.error, lcp.error(&r.z), "reported error is the error of z");
+    if r.status == Status::Converged {
+        assert!(r.error <= r.tol);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn auto_certifies_p_matrix_problems(seed in 0u64..100_000, n in 1usize..30) {
+        let lcp = random_p_matrix_lcp(n, seed);
+        let r = solve(&lcp, &opts(1e-10));
+        check_report(&lcp, &r);
+        prop_assert_eq!(r.status, Status::Converged);
+        prop_assert!(lcp.certificate(&r.z, cert_tol(&lcp, &r.z, 1e-10)).holds());
+    }
+
+    #[test]
+    fn auto_certifies_spd_problems(seed in 0u64..100_000, n in 1usize..30) {
+        let lcp = random_spd_lcp(n, seed);
+        let r = solve(&lcp, &opts(1e-10));
+        check_report(&lcp, &r);
+        prop_assert_eq!(r.status, Status::Converged);
+        prop_assert!(lcp.certificate(&r.z, cert_tol(&lcp, &r.z, 1e-10)).holds());
+    }
+
+    #[test]
+    fn auto_certifies_friction_problems(seed in 0u64..100_000, contacts in 1usize..40, eight in any::<bool>(), dense in any::<bool>()) {
+        let p = FrictionParams {
+            contacts,
+            directions: if eight { 8 } else { 4 },
+            contacts_per_fibre: if dense { 8.0 } else { 2.0 },
+            seed,
+            ..FrictionParams::default()
+        };
+        let lcp = friction_lcp(&p).lcp;
+        let r = solve(&lcp, &opts(1e-8));
+        check_report(&lcp, &r);
+        prop_assert_eq!(r.status, Status::Converged, "{:?}", r.stages);
+        prop_assert!(lcp.certificate(&r.z, cert_tol(&lcp, &r.z, 1e-8)).holds());
+    }
+
+    /// Whatever the data — here random non-P, possibly infeasible matrices — a report is never
+    /// NaN, never panics, and never says converged above the tolerance.
+    #[test]
+    fn reports_are_honest_on_arbitrary_problems(seed in 0u64..100_000, n in 1usize..12) {
+        let mut r = crate::rng::Rng::new(seed);
+        let mut m = DenseMatrix::zeros(n, n);
+        for i in 0..n { for j in 0..n { m.set(i, j, r.range(-3.0, 3.0)); } }
+        let q: Vec<Real> = (0..n).map(|_| r.range(-3.0, 3.0)).collect();
+        let lcp = Lcp::new(Matrix::Dense(m), q).unwrap();
+        for method in [Method::Auto, Method::FbNewton, Method::Lemke, Method::Pgs] {
+            let rep = solve(&lcp, &SolveOptions { method, ..opts(1e-8) });
+            check_report(&lcp, &rep);
+        }
+    }
+}
+
+#[test]
+fn murty_16_is_solved_by_newton_not_lemke() {
+    let lcp = murty(16);
+    let r = solve(&lcp, &opts(1e-8));
+    assert_eq!(r.status, Status::Converged);
+    assert_eq!(r.method, MethodUsed::FbNewton);
+    assert_eq!(r.stages.len(), 1, "no fall-back needed");
+    assert!((r.z[15] - 65536.0).abs() < 1e-6 * 65536.0);
+}
+
+#[test]
+fn infeasible_problem_is_reported_infeasible() {
+    // Pang's perturbed problem (column-major as in the Siconos file, here written by rows).
+    let m = DenseMatrix::from_rows(&[&[0.0, -1.0, -1.0], &[1.0, 0.0, 0.0], &[-1.0, 0.0, 0.0]]);
+    let lcp = Lcp::new(Matrix::Dense(m), vec![-1e-4, -1.0, 1.0]).unwrap();
+    for tol in [1e-5, 1e-8] {
+        let r = solve(&lcp, &opts(tol));
+        assert_eq!(r.status, Status::Infeasible, "{tol}: {:?}", r.stages);
+        check_report(&lcp, &r);
+    }
+}
+
+#[test]
+fn a_problem_without_solution_by_ray_alone_is_not_called_infeasible_if_newton_only_ran_out() {
+    // Same problem, but Newton given a single iteration: it ran out, it did not stagnate, so the
+    // evidence is incomplete and the status must stay not_converged.
+    let m = DenseMatrix::from_rows(&[&[0.0, -1.0, -1.0], &[1.0, 0.0, 0.0], &[-1.0, 0.0, 0.0]]);
+    let lcp = Lcp::new(Matrix::Dense(m), vec![-1e-4, -1.0, 1.0]).unwrap();
+    let mut o = opts(1e-8);
+    o.newton.max_iter = 1;
+    o.proximal_steps = 0;
+    let r = solve(&lcp, &o);
+    assert_eq!(r.status, Status::NotConverged, "{:?}", r.stages);
+}
+
+#[test]
+fn lemke_fallback_is_polished() {
+    // Newton disabled (zero iterations): the policy must still converge through Lemke + polish.
+    let lcp = friction_lcp(&FrictionParams { contacts: 30, contacts_per_fibre: 8.0, ..Default::default() }).lcp;
+    let mut o = opts(1e-10);
+    o.newton.max_iter = 0;
+    o.proximal_steps = 0;
+    let r = solve(&lcp, &o);
+    assert_eq!(r.status, Status::Converged, "{:?}", r.stages);
+    assert!(matches!(r.method, MethodUsed::Lemke | MethodUsed::LemkePolished));
+}

@@ -1,0 +1,32 @@
+//! Finding and running the binaries.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+/// The path of a workspace binary: `$TUFTSWEEP_BIN` for `tuftsweep`, else `target/<profile>/NAME`.
+pub fn binary(name: &str) -> PathBuf {
+    if name == "tuftsweep" {
+        if let Some(p) = std::env::var_os("TUFTSWEEP_BIN") {
+            return PathBuf::from(p);
+        }
+    }
+    // target/<profile>/deps/tests-<hash> → target/<profile>/NAME
+    let exe = std::env::current_exe().expect("current_exe");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target folder");
+    let p = dir.join(name);
+    assert!(p.exists(), "{} not found: run `cargo build --workspace` first (or set TUFTSWEEP_BIN)", p.display());
+    p
+}
+
+/// Runs `tuftsweep ARGS`.
+pub fn tuftsweep(args: &[&str]) -> Output {
+    Command::new(binary("tuftsweep")).args(args).output().expect("run tuftsweep")
+}
+
+/// A fresh temporary folder for one test.
+pub fn temp_dir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("tuftsweep-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create temp dir");
+    d
+}
