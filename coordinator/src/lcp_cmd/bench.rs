@@ -1,14 +1,18 @@
 //! `tuftsweep lcp bench`: the methods side by side on seeded synthetic friction LCPs.
 //!
-//! Every problem is solved by every method at tolerance 1e-5 and again at 1e-8, in one process,
-//! one after the other, so the times compare as ratios on this shared machine.
+//! Every problem is solved by every variant at tolerance 1e-5 and again at 1e-8, in one process,
+//! one after the other, so the times compare as ratios on this shared machine. Two scenarios:
+//! *cold* (from z = 0) and *warm* (the problem with q perturbed by 1 %, started from the cold
+//! solution: what consecutive sub-steps of a scene look like).
 
 use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
 use shared::lcp::generator::{friction_lcp, synthetic_set};
-use shared::lcp::{solve, Method, SolveOptions, SolveReport, Status};
+use shared::lcp::policy::solve_warm;
+use shared::lcp::{Lcp, Method, SolveOptions, SolveReport, Status};
+use shared::rng::Rng;
 
 /// What to run.
 pub struct Plan {
@@ -28,8 +32,23 @@ pub struct Plan {
     pub csv: Option<PathBuf>,
 }
 
-const METHODS: [(Method, &str); 4] =
-    [(Method::Auto, "auto"), (Method::FbNewton, "fb-newton"), (Method::Pgs, "pgs"), (Method::Lemke, "lemke")];
+/// A solver configuration under test.
+struct Variant {
+    name: &'static str,
+    method: Method,
+    /// `pgs_warmup` of `auto` (None: the default).
+    warmup: Option<usize>,
+    /// Run in the warm scenario too.
+    warm: bool,
+}
+
+const VARIANTS: [Variant; 5] = [
+    Variant { name: "auto", method: Method::Auto, warmup: None, warm: true },
+    Variant { name: "newton-first", method: Method::Auto, warmup: Some(0), warm: true },
+    Variant { name: "fb-newton", method: Method::FbNewton, warmup: None, warm: true },
+    Variant { name: "pgs", method: Method::Pgs, warmup: None, warm: true },
+    Variant { name: "lemke", method: Method::Lemke, warmup: None, warm: false },
+];
 const TOLS: [f64; 2] = [1e-5, 1e-8];
 const BUCKETS: [(usize, usize); 4] = [(0, 100), (100, 300), (300, 1000), (1000, usize::MAX)];
 
@@ -38,7 +57,8 @@ struct Row {
     n: usize,
     directions: usize,
     dense: bool,
-    method: &'static str,
+    warm: bool,
+    variant: &'static str,
     tol: f64,
     /// None when the method was skipped.
     report: Option<SolveReport>,
@@ -50,12 +70,22 @@ impl Row {
     }
 }
 
-fn options(method: Method, tol: f64, limit: f64) -> SolveOptions {
-    let mut o = SolveOptions { method, tol, ..SolveOptions::default() };
-    o.newton.time_limit = Some(limit);
-    o.pgs.time_limit = Some(limit);
-    o.lemke.time_limit = Some(limit);
+fn options(v: &Variant, tol: f64, limit: f64) -> SolveOptions {
+    let mut o = SolveOptions { method: v.method, tol, time_limit: Some(limit), ..SolveOptions::default() };
+    if let Some(w) = v.warmup {
+        o.pgs_warmup = w;
+    }
     o
+}
+
+/// q perturbed by 1 % (relative, seeded): the next sub-step's problem.
+fn perturbed(lcp: &Lcp, seed: u64) -> Lcp {
+    let mut rng = Rng::new(seed);
+    let mut next = lcp.clone();
+    for q in &mut next.q {
+        *q *= 1.0 + 0.01 * rng.normal();
+    }
+    next
 }
 
 /// Runs the benchmark and prints the tables.
@@ -65,22 +95,37 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     for (i, p) in set.iter().enumerate() {
         let g = friction_lcp(p);
         let n = g.lcp.n();
-        for (method, name) in METHODS {
+        let dense = p.contacts_per_fibre > 4.0;
+        let reference = solve_warm(&g.lcp, &vec![0.0; n], &SolveOptions { tol: 1e-10, ..SolveOptions::default() });
+        let next = perturbed(&g.lcp, p.seed ^ 0x5eed);
+        for v in &VARIANTS {
             for tol in TOLS {
-                let report = if method == Method::Lemke && n > plan.lemke_max_n {
-                    None
-                } else {
-                    Some(solve(&g.lcp, &options(method, tol, plan.time_limit)))
-                };
+                let skip = v.method == Method::Lemke && n > plan.lemke_max_n;
+                let o = options(v, tol, plan.time_limit);
+                let cold = (!skip).then(|| solve_warm(&g.lcp, &vec![0.0; n], &o));
                 rows.push(Row {
                     problem: i,
                     n,
                     directions: p.directions,
-                    dense: p.contacts_per_fibre > 4.0,
-                    method: name,
+                    dense,
+                    warm: false,
+                    variant: v.name,
                     tol,
-                    report,
+                    report: cold,
                 });
+                if v.warm {
+                    let warm = solve_warm(&next, &reference.z, &o);
+                    rows.push(Row {
+                        problem: i,
+                        n,
+                        directions: p.directions,
+                        dense,
+                        warm: true,
+                        variant: v.name,
+                        tol,
+                        report: Some(warm),
+                    });
+                }
             }
         }
         tracing::info!(problem = i, n, "benchmarked");
@@ -93,27 +138,22 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
 
 fn write_csv(path: &PathBuf, rows: &[Row]) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-    writeln!(f, "problem,n,directions,dense,method,tol,status,error,iterations,seconds,final_method")?;
+    writeln!(f, "problem,n,directions,dense,scenario,variant,tol,status,error,iterations,seconds,final_method,stages")?;
     for r in rows {
+        let scenario = if r.warm { "warm" } else { "cold" };
+        write!(f, "{},{},{},{},{scenario},{},{:e},", r.problem, r.n, r.directions, r.dense, r.variant, r.tol)?;
         match &r.report {
-            Some(rep) => writeln!(
+            Some(x) => writeln!(
                 f,
-                "{},{},{},{},{},{:e},{:?},{:e},{},{:e},{:?}",
-                r.problem,
-                r.n,
-                r.directions,
-                r.dense,
-                r.method,
-                r.tol,
-                rep.status,
-                rep.error,
-                rep.iterations,
-                rep.seconds,
-                rep.method
+                "{:?},{:e},{},{:e},{:?},{}",
+                x.status,
+                x.error,
+                x.iterations,
+                x.seconds,
+                x.method,
+                x.stages.len()
             )?,
-            None => {
-                writeln!(f, "{},{},{},{},{},{:e},skipped,,,,", r.problem, r.n, r.directions, r.dense, r.method, r.tol)?
-            }
+            None => writeln!(f, "skipped,,,,,")?,
         }
     }
     f.flush()
@@ -132,85 +172,105 @@ fn median(v: &mut [f64]) -> f64 {
     }
 }
 
-fn select<'a>(rows: &'a [Row], method: &str, tol: f64, lo: usize, hi: usize) -> Vec<&'a Row> {
-    rows.iter().filter(|r| r.method == method && r.tol == tol && r.n >= lo && r.n < hi).collect()
+fn select<'a>(rows: &'a [Row], warm: bool, variant: &str, tol: f64, lo: usize, hi: usize) -> Vec<&'a Row> {
+    rows.iter().filter(|r| r.warm == warm && r.variant == variant && r.tol == tol && r.n >= lo && r.n < hi).collect()
+}
+
+fn seconds(rows: &[&Row]) -> Vec<f64> {
+    rows.iter().filter_map(|r| r.report.as_ref().map(|x| x.seconds)).collect()
 }
 
 fn print_tables(plan: &Plan, rows: &[Row]) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
-    let problems = plan.count;
+    let d = SolveOptions::default();
     writeln!(
         out,
-        "{} seeded friction LCPs, {}–{} unknowns, seed {}, time limit {} s per solve\n",
-        problems, plan.min_n, plan.max_n, plan.seed, plan.time_limit
+        "{} seeded friction LCPs, {}–{} unknowns, seed {}, time limit {} s per solve; `auto` is the default policy (PGS warm-up {} sweeps), `newton-first` the same with no warm-up\n",
+        plan.count, plan.min_n, plan.max_n, plan.seed, plan.time_limit, d.pgs_warmup
     )?;
-    writeln!(out, "Solved (status converged) per method and tolerance:\n")?;
-    writeln!(out, "| method | solved to 1e-5 | solved to 1e-8 | run on |")?;
-    writeln!(out, "|---|---|---|---|")?;
-    for (_, name) in METHODS {
-        let run_on = select(rows, name, 1e-5, 0, usize::MAX).iter().filter(|r| r.report.is_some()).count();
-        let s5 = select(rows, name, 1e-5, 0, usize::MAX).iter().filter(|r| r.solved()).count();
-        let s8 = select(rows, name, 1e-8, 0, usize::MAX).iter().filter(|r| r.solved()).count();
-        writeln!(out, "| {name} | {s5} | {s8} | {run_on} |")?;
-    }
-    writeln!(out, "\nMedian seconds (and median iterations) over the problems of each size, solved or not; a solve that hit the limit counts at its time:\n")?;
-    write!(out, "| unknowns | problems |")?;
-    for (_, name) in METHODS {
-        for tol in TOLS {
-            write!(out, " {name} {tol:.0e} |")?;
+    for warm in [false, true] {
+        let scenario =
+            if warm { "warm (q perturbed 1 %, started from the previous solution)" } else { "cold (from z = 0)" };
+        writeln!(out, "### {scenario}\n")?;
+        writeln!(out, "| variant | solved to 1e-5 | solved to 1e-8 | run on |")?;
+        writeln!(out, "|---|---|---|---|")?;
+        let variants: Vec<&Variant> = VARIANTS.iter().filter(|v| !warm || v.warm).collect();
+        for v in &variants {
+            let all5 = select(rows, warm, v.name, 1e-5, 0, usize::MAX);
+            let run_on = all5.iter().filter(|r| r.report.is_some()).count();
+            let s5 = all5.iter().filter(|r| r.solved()).count();
+            let s8 = select(rows, warm, v.name, 1e-8, 0, usize::MAX).iter().filter(|r| r.solved()).count();
+            writeln!(out, "| {} | {s5} | {s8} | {run_on} |", v.name)?;
         }
-    }
-    writeln!(out)?;
-    writeln!(out, "|---|---|{}", "---|".repeat(METHODS.len() * TOLS.len()))?;
-    for (lo, hi) in BUCKETS {
-        let count = select(rows, "auto", 1e-5, lo, hi).len();
-        if count == 0 {
-            continue;
-        }
-        let label = if hi == usize::MAX { format!("≥ {lo}") } else { format!("{lo}–{}", hi - 1) };
-        write!(out, "| {label} | {count} |")?;
-        for (_, name) in METHODS {
+        writeln!(
+            out,
+            "\nMedian seconds, median iterations and solved/run per size (every solve counts, at the time it took):\n"
+        )?;
+        write!(out, "| unknowns | problems |")?;
+        for v in &variants {
             for tol in TOLS {
-                let sel = select(rows, name, tol, lo, hi);
-                let mut t: Vec<f64> = sel.iter().filter_map(|r| r.report.as_ref().map(|x| x.seconds)).collect();
-                let mut it: Vec<f64> =
-                    sel.iter().filter_map(|r| r.report.as_ref().map(|x| x.iterations as f64)).collect();
-                if t.is_empty() {
-                    write!(out, " skipped |")?;
-                } else {
-                    let solved = sel.iter().filter(|r| r.solved()).count();
-                    write!(out, " {:.2e} s ({:.0} it, {solved}/{}) |", median(&mut t), median(&mut it), t.len())?;
-                }
+                write!(out, " {} {tol:.0e} |", v.name)?;
             }
         }
         writeln!(out)?;
-    }
-    // Speed ratios, per problem, in one run.
-    writeln!(out, "\nPer-problem time ratios (median over the set; a solve that did not converge counts at its time, so a ratio against it is a lower bound):\n")?;
-    for tol in TOLS {
-        let auto = select(rows, "auto", tol, 0, usize::MAX);
-        let pgs = select(rows, "pgs", tol, 0, usize::MAX);
-        let mut ratios: Vec<f64> = auto
+        writeln!(out, "|---|---|{}", "---|".repeat(variants.len() * TOLS.len()))?;
+        for (lo, hi) in BUCKETS {
+            let count = select(rows, warm, "auto", 1e-5, lo, hi).len();
+            if count == 0 {
+                continue;
+            }
+            let label = if hi == usize::MAX { format!("≥ {lo}") } else { format!("{lo}–{}", hi - 1) };
+            write!(out, "| {label} | {count} |")?;
+            for v in &variants {
+                for tol in TOLS {
+                    let sel = select(rows, warm, v.name, tol, lo, hi);
+                    let mut t = seconds(&sel);
+                    let mut it: Vec<f64> =
+                        sel.iter().filter_map(|r| r.report.as_ref().map(|x| x.iterations as f64)).collect();
+                    if t.is_empty() {
+                        write!(out, " skipped |")?;
+                    } else {
+                        let solved = sel.iter().filter(|r| r.solved()).count();
+                        write!(out, " {:.2e} s, {:.0} it, {solved}/{} |", median(&mut t), median(&mut it), t.len())?;
+                    }
+                }
+            }
+            writeln!(out)?;
+        }
+        writeln!(out, "\nSpeed of auto against the others, per problem (median of t_other / t_auto; above 1 means auto is faster; an unconverged solve counts at its time):\n")?;
+        for tol in TOLS {
+            let auto = select(rows, warm, "auto", tol, 0, usize::MAX);
+            let mut parts = Vec::new();
+            for v in variants.iter().filter(|v| v.name != "auto") {
+                let other = select(rows, warm, v.name, tol, 0, usize::MAX);
+                let mut ratios: Vec<f64> = auto
+                    .iter()
+                    .zip(&other)
+                    .filter_map(|(a, o)| Some(o.report.as_ref()?.seconds / a.report.as_ref()?.seconds))
+                    .collect();
+                parts.push(format!("{} {:.2}×", v.name, median(&mut ratios)));
+            }
+            let mut ta = seconds(&auto);
+            writeln!(out, "- to {tol:.0e} (auto median {:.2e} s): {}", median(&mut ta), parts.join(", "))?;
+        }
+        let fallbacks = select(rows, warm, "auto", 1e-8, 0, usize::MAX)
             .iter()
-            .zip(&pgs)
-            .filter_map(|(a, p)| Some(p.report.as_ref()?.seconds / a.report.as_ref()?.seconds))
-            .collect();
-        let mut ta: Vec<f64> = auto.iter().filter_map(|r| r.report.as_ref().map(|x| x.seconds)).collect();
-        let mut tp: Vec<f64> = pgs.iter().filter_map(|r| r.report.as_ref().map(|x| x.seconds)).collect();
-        let pgs_solved = pgs.iter().filter(|r| r.solved()).count();
+            .filter(|r| {
+                r.report.as_ref().is_some_and(|x| {
+                    x.stages.iter().any(|s| {
+                        !matches!(
+                            s.method,
+                            shared::lcp::report::MethodUsed::FbNewton | shared::lcp::report::MethodUsed::Pgs
+                        )
+                    })
+                })
+            })
+            .count();
         writeln!(
             out,
-            "- to {tol:.0e}: median time auto {:.3e} s, PGS {:.3e} s (PGS solved {pgs_solved}/{}); median per-problem PGS/auto = {:.1}×",
-            median(&mut ta),
-            median(&mut tp),
-            pgs.len(),
-            median(&mut ratios)
+            "- auto at 1e-8 went past Newton (proximal or Lemke) on {fallbacks} of {} problems\n",
+            plan.count
         )?;
     }
-    let fallbacks = select(rows, "auto", 1e-8, 0, usize::MAX)
-        .iter()
-        .filter(|r| r.report.as_ref().is_some_and(|x| x.stages.len() > 1))
-        .count();
-    writeln!(out, "- auto at 1e-8 needed a fall-back beyond plain FB Newton on {fallbacks} of {problems} problems")?;
     Ok(())
 }

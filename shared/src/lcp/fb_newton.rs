@@ -52,6 +52,9 @@ pub struct NewtonParams {
     pub stagnation_window: usize,
     /// Wall-time limit in seconds [none].
     pub time_limit: Option<Real>,
+    /// When H is singular, retry with H + δ·diag(D_b), δ = this × max|M_ij| [1e-8]; 0 goes
+    /// straight to the gradient step.
+    pub singular_shift: Real,
 }
 
 impl Default for NewtonParams {
@@ -66,6 +69,7 @@ impl Default for NewtonParams {
             degenerate_threshold: 1e-12,
             stagnation_window: 10,
             time_limit: None,
+            singular_shift: 1e-8,
         }
     }
 }
@@ -85,6 +89,8 @@ pub struct NewtonOutcome {
     pub gradient_norm: Real,
     /// Gradient steps taken in place of Newton steps.
     pub gradient_steps: usize,
+    /// Newton directions taken from the regularised system because H was singular.
+    pub regularised_steps: usize,
 }
 
 /// FB Newton with its scratch memory, for problems of one size and pattern.
@@ -200,8 +206,10 @@ impl FbNewton {
             merit: psi,
             gradient_norm: Real::NAN,
             gradient_steps: 0,
+            regularised_steps: 0,
         };
         let deg = p.degenerate_threshold * scale;
+        let delta = p.singular_shift * lcp.m.max_abs().max(Real::MIN_POSITIVE);
         for it in 0..=p.max_iter {
             if err <= p.tol {
                 out.termination = Termination::Converged;
@@ -263,7 +271,17 @@ impl FbNewton {
             for i in 0..n {
                 self.d[i] = -self.phi[i];
             }
-            let newton_ok = self.lin.solve(&lcp.m, &self.da, &self.db, shift, &mut self.d).is_ok();
+            let mut newton_ok = self.lin.solve(&lcp.m, &self.da, &self.db, shift, &mut self.d).is_ok();
+            if !newton_ok && p.singular_shift > 0.0 {
+                // H is singular where the LCP's solution is not unique (e.g. the slack γ of a
+                // separated friction contact): take the Newton direction of the slightly
+                // regularised system H + δ·diag(D_b), i.e. of LCP(M + δI, q), instead.
+                for i in 0..n {
+                    self.d[i] = -self.phi[i];
+                }
+                newton_ok = self.lin.solve(&lcp.m, &self.da, &self.db, shift + delta, &mut self.d).is_ok();
+                out.regularised_steps += 1;
+            }
             let mut slope = dot(&self.grad, &self.d);
             let dn = norm(&self.d);
             let mut is_gradient = false;

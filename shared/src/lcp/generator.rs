@@ -18,7 +18,7 @@
 //! sparse LU fills little. With many contacts per fibre W is rank-deficient (more contact rows
 //! than the 12 free velocities of a 3-segment chain), as in a dense tuft.
 
-use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
 
 use crate::lcp::matrix::{CscMatrix, Matrix};
 use crate::lcp::problem::Lcp;
@@ -36,6 +36,10 @@ const SEGMENT_LENGTH: Real = 1.0;
 const RADIUS: Real = 0.006;
 /// Segment mass, µg (1.56 dtex × 0.1 µg/mm × 1 mm).
 const MASS: Real = 0.156;
+/// Tooth speed, mm/ms (700 rpm on a 135 mm taker-in).
+const TOOTH_SPEED: Real = 4.948;
+/// Feed speed after the ×500 scale-up, mm/ms (500 × 2.388 mm/s).
+const FEED_SPEED: Real = 500.0 * 2.388e-3;
 
 /// What to generate. Sizes are in contacts; unknowns = contacts × (2 + directions).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -52,6 +56,14 @@ pub struct FrictionParams {
     pub neighbour_window: usize,
     /// Sub-step, ms.
     pub h: Real,
+    /// Fraction of fibres gripped: a point of the fibre is held at the feed velocity.
+    pub gripped: Real,
+    /// Fraction of fibres carded: a point of the fibre moves with a tooth (+x at 4.948 mm/ms).
+    pub carded: Real,
+    /// Range of the contact gaps, in fibre radii (negative: penetration).
+    pub gap: (Real, Real),
+    /// Spread of the free fibres' velocities about the feed velocity, mm/ms.
+    pub noise: Real,
     /// Seed.
     pub seed: u64,
 }
@@ -65,6 +77,10 @@ impl Default for FrictionParams {
             contacts_per_fibre: 4.0,
             neighbour_window: 6,
             h: 0.02,
+            gripped: 0.3,
+            carded: 0.1,
+            gap: (-0.1, 0.5),
+            noise: 0.05,
             seed: 1,
         }
     }
@@ -103,8 +119,9 @@ fn skew(r: &Vector3<Real>) -> Matrix3<Real> {
     Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
 }
 
-/// The constrained inverse mass of one fibre (joints eliminated).
-fn fibre_inverse_mass(bodies: &[Body]) -> Mat18 {
+/// The constrained inverse mass of one fibre: joints eliminated, and the anchor (segment, lever
+/// from its centre) too when the fibre is gripped or carded.
+fn fibre_inverse_mass(bodies: &[Body], anchor: Option<(usize, Vector3<Real>)>) -> Mat18 {
     let inertia = MASS * (SEGMENT_LENGTH * SEGMENT_LENGTH / 12.0 + RADIUS * RADIUS / 4.0);
     let mut minv = Mat18::zeros();
     for (s, b) in bodies.iter().enumerate() {
@@ -117,7 +134,8 @@ fn fibre_inverse_mass(bodies: &[Body]) -> Mat18 {
         minv.fixed_view_mut::<3, 3>(o + 3, o + 3).copy_from(&rot);
     }
     // Joint rows: v_k + ω_k × r_k − v_{k+1} − ω_{k+1} × r_{k+1} = 0 at the shared end point.
-    let mut g = SMatrix::<Real, 6, 18>::zeros();
+    let rows = 3 * (SEGMENTS - 1) + if anchor.is_some() { 3 } else { 0 };
+    let mut g = DMatrix::<Real>::zeros(rows, 18);
     for k in 0..SEGMENTS - 1 {
         let p = bodies[k].centre + 0.5 * SEGMENT_LENGTH * bodies[k].axis;
         let (r1, r2) = (p - bodies[k].centre, p - bodies[k + 1].centre);
@@ -127,11 +145,20 @@ fn fibre_inverse_mass(bodies: &[Body]) -> Mat18 {
         g.fixed_view_mut::<3, 3>(rows, 6 * (k + 1)).copy_from(&(-Matrix3::identity()));
         g.fixed_view_mut::<3, 3>(rows, 6 * (k + 1) + 3).copy_from(&skew(&r2));
     }
-    let gm = g * minv;
-    let s = gm * g.transpose();
-    // S = G M⁻¹ Gᵀ is SPD: its translational part alone is positive definite.
-    let s_inv = s.try_inverse().unwrap_or_else(SMatrix::<Real, 6, 6>::zeros);
-    minv - gm.transpose() * s_inv * gm
+    if let Some((s, r)) = anchor {
+        // The anchored point's velocity v_s + ω_s × r is prescribed.
+        let o = 3 * (SEGMENTS - 1);
+        g.fixed_view_mut::<3, 3>(o, 6 * s).copy_from(&Matrix3::identity());
+        g.fixed_view_mut::<3, 3>(o, 6 * s + 3).copy_from(&(-skew(&r)));
+    }
+    let minv_d = DMatrix::from_column_slice(18, 18, minv.as_slice());
+    let gm = &g * &minv_d;
+    let s = &gm * g.transpose();
+    // S = G M⁻¹ Gᵀ is SPD (each row block involves a translation with mass 1/m), so the
+    // Cholesky factorisation exists; fall back to "no constraint" only if rounding defeats it.
+    let Some(chol) = s.cholesky() else { return minv };
+    let correction = gm.transpose() * chol.solve(&gm);
+    minv - Mat18::from_column_slice(correction.as_slice())
 }
 
 /// Generates one friction LCP.
@@ -153,9 +180,24 @@ pub fn friction_lcp(p: &FrictionParams) -> FrictionLcp {
             start += SEGMENT_LENGTH * dir;
         }
     }
-    let a: Vec<Mat18> = bodies.chunks(SEGMENTS).map(fibre_inverse_mass).collect();
-    // Fibre velocities (rigid translations, mm/ms): the free velocity ν, joint-consistent.
-    let vel: Vec<Vector3<Real>> = (0..nf).map(|_| Vector3::new(rng.normal(), rng.normal(), rng.normal())).collect();
+    // Roles as in a tuft sub-step (MODEL.md §6, §11): gripped fibres held at the feed, carded
+    // ones pulled by a tooth, the rest free and moving with the feed up to a small spread. The
+    // free velocity ν of each fibre is a rigid translation, consistent with its constraints.
+    let feed = Vector3::new(FEED_SPEED, 0.0, 0.0);
+    let mut a = Vec::with_capacity(nf);
+    let mut vel = Vec::with_capacity(nf);
+    for chain in bodies.chunks(SEGMENTS) {
+        let u = rng.uniform();
+        let s = rng.below(SEGMENTS);
+        let lever = rng.range(-0.5, 0.5) * SEGMENT_LENGTH * chain[s].axis;
+        if u < p.gripped + p.carded {
+            a.push(fibre_inverse_mass(chain, Some((s, lever))));
+            vel.push(if u < p.gripped { feed } else { Vector3::new(TOOTH_SPEED, 0.0, 0.0) });
+        } else {
+            a.push(fibre_inverse_mass(chain, None));
+            vel.push(feed + p.noise * Vector3::new(rng.normal(), rng.normal(), rng.normal()));
+        }
+    }
 
     // Contacts: (fibre 1, fibre 2, rows on fibre 1, rows on fibre 2, q of the rows, μ).
     struct Contact {
@@ -188,7 +230,7 @@ pub fn friction_lcp(p: &FrictionParams) -> FrictionLcp {
                 let th = std::f64::consts::TAU * k as Real / nd as Real;
                 dirs.push(th.cos() * t1 + th.sin() * t2);
             }
-            let gap = rng.range(-0.2, 2.0) * RADIUS;
+            let gap = rng.range(p.gap.0, p.gap.1) * RADIUS;
             let mut rows = [Vec::new(), Vec::new()];
             let mut q = Vec::with_capacity(nd + 1);
             for (k, t) in dirs.iter().enumerate() {
@@ -268,9 +310,8 @@ pub fn synthetic_set(count: usize, min_n: usize, max_n: usize, seed: u64) -> Vec
                 directions,
                 mu: (0.1, 1.0),
                 contacts_per_fibre: if dense { 8.0 } else { 2.0 },
-                neighbour_window: 6,
-                h: 0.02,
                 seed: rng.next_u64(),
+                ..FrictionParams::default()
             }
         })
         .collect()

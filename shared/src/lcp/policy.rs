@@ -1,6 +1,7 @@
 //! The solve policy: a correct answer on hard problems, fast where Newton works.
 //!
-//! `auto` (SOLVER.md): (1) FB Newton from the warm start; (2) on failure, proximal-point FB
+//! `auto` (SOLVER.md): (0) a few projected Gauss–Seidel sweeps as Newton's warm start (cheap:
+//! one pass over M each; `pgs_warmup`, 0 turns it off); (1) FB Newton; (2) on failure, proximal-point FB
 //! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) Lemke
 //! with the lexicographic rule, its answer polished by FB Newton; (4) otherwise the best iterate
 //! with an honest status. `infeasible` is reported only on two pieces of evidence together:
@@ -47,10 +48,18 @@ pub struct SolveOptions {
     pub newton: NewtonParams,
     /// Outer proximal steps at most [12]; ε starts at 1e-2 · max|M_ij| and falls by 10 per step.
     pub proximal_steps: usize,
+    /// Newton iterations at most over all proximal steps [60]: past that, Lemke is cheaper.
+    pub proximal_iterations: usize,
     /// Lemke's parameters.
     pub lemke: LemkeParams,
     /// PGS's parameters (its `tol` is overridden by `tol`).
     pub pgs: PgsParams,
+    /// `auto` only: (block) PGS sweeps run before Newton, as its warm start [20]; 0 gives the
+    /// Newton-first policy of SOLVER.md literally. Measured in BENCHMARKS.md: on friction LCPs
+    /// it brings Newton within its quadratic range, so Newton then takes 1–4 iterations.
+    pub pgs_warmup: usize,
+    /// Wall-time limit of the whole solve, seconds; each stage gets what is left [none].
+    pub time_limit: Option<Real>,
 }
 
 impl Default for SolveOptions {
@@ -60,8 +69,11 @@ impl Default for SolveOptions {
             tol: 1e-5,
             newton: NewtonParams::default(),
             proximal_steps: 12,
+            proximal_iterations: 60,
             lemke: LemkeParams::default(),
             pgs: PgsParams::default(),
+            pgs_warmup: 20,
+            time_limit: None,
         }
     }
 }
@@ -74,7 +86,8 @@ pub fn solve(lcp: &Lcp, opts: &SolveOptions) -> SolveReport {
 /// Solves from the warm start `z0` (Lemke ignores it).
 pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
     let start = Instant::now();
-    let mut run = Run { lcp, opts, stages: Vec::new(), best: None, infeasible: false };
+    let deadline = opts.time_limit.map(|t| start + std::time::Duration::from_secs_f64(t.max(0.0)));
+    let mut run = Run { lcp, opts, stages: Vec::new(), best: None, infeasible: false, deadline };
     match opts.method {
         Method::FbNewton => {
             let mut fb = FbNewton::new(lcp);
@@ -84,10 +97,7 @@ pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
             run.lemke();
         }
         Method::Pgs => {
-            let p = PgsParams { tol: opts.tol, ..opts.pgs };
-            let t = Instant::now();
-            let out = pgs::solve(lcp, z0, &p);
-            run.record(MethodUsed::Pgs, out.sweeps, out.termination, t, out.z);
+            run.pgs(z0, opts.pgs.max_sweeps);
         }
         Method::Auto => run.auto(z0),
     }
@@ -102,6 +112,8 @@ struct Run<'a> {
     best: Option<(Real, MethodUsed, Vec<Real>)>,
     /// Set when the evidence for infeasibility is complete.
     infeasible: bool,
+    /// When the whole solve must stop.
+    deadline: Option<Instant>,
 }
 
 impl Run<'_> {
@@ -109,8 +121,34 @@ impl Run<'_> {
         self.best.as_ref().is_some_and(|b| b.0 <= self.opts.tol)
     }
 
+    /// What is left of the time limit (the stage's own limit, if smaller, wins).
+    fn remaining(&self, own: Option<Real>) -> Option<Real> {
+        let left = self.deadline.map(|d| d.saturating_duration_since(Instant::now()).as_secs_f64());
+        match (left, own) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    fn out_of_time(&self) -> bool {
+        self.deadline.is_some_and(|d| Instant::now() >= d)
+    }
+
     fn newton_params(&self) -> NewtonParams {
-        NewtonParams { tol: self.opts.tol, ..self.opts.newton }
+        NewtonParams { tol: self.opts.tol, time_limit: self.remaining(self.opts.newton.time_limit), ..self.opts.newton }
+    }
+
+    fn pgs(&mut self, z0: &[Real], max_sweeps: usize) -> Vec<Real> {
+        let p = PgsParams {
+            tol: self.opts.tol,
+            max_sweeps,
+            time_limit: self.remaining(self.opts.pgs.time_limit),
+            ..self.opts.pgs
+        };
+        let t = Instant::now();
+        let out = pgs::solve(self.lcp, z0, &p);
+        self.record(MethodUsed::Pgs, out.sweeps, out.termination, t, out.z.clone());
+        out.z
     }
 
     /// Records a stage; its error is recomputed on the original problem from `z`.
@@ -140,7 +178,8 @@ impl Run<'_> {
 
     fn lemke(&mut self) -> (Termination, Vec<Real>) {
         let t = Instant::now();
-        let out = lemke::solve(self.lcp, &self.opts.lemke);
+        let p = LemkeParams { time_limit: self.remaining(self.opts.lemke.time_limit), ..self.opts.lemke };
+        let out = lemke::solve(self.lcp, &p);
         self.record(MethodUsed::Lemke, out.pivots, out.termination, t, out.z.clone());
         (out.termination, out.z)
     }
@@ -148,35 +187,70 @@ impl Run<'_> {
     fn auto(&mut self, z0: &[Real]) {
         let lcp = self.lcp;
         let mut fb = FbNewton::new(lcp);
+        let warm;
+        let z0 = if self.opts.pgs_warmup > 0 {
+            warm = self.pgs(z0, self.opts.pgs_warmup);
+            if self.converged() {
+                return;
+            }
+            // Start Newton from whichever of the two points is better (PGS may make a
+            // non-symmetric problem worse, or not apply at all).
+            if lcp.error(&warm) < lcp.error(z0) {
+                &warm[..]
+            } else {
+                z0
+            }
+        } else {
+            z0
+        };
         let first = self.newton(&mut fb, z0, MethodUsed::FbNewton);
-        if self.converged() {
+        if self.converged() || self.out_of_time() {
             return;
         }
-        // Proximal point on M + εI, warm-started from the best point so far.
+        // Inexact proximal point on M + εI, warm-started from the best point so far: each
+        // subproblem is solved only to a tenth of the current error (never below tol / 10).
         let t = Instant::now();
-        let p = NewtonParams { tol: 0.1 * self.opts.tol, ..self.newton_params() };
         let mut anchor = self.best.as_ref().map_or_else(|| z0.to_vec(), |b| b.2.clone());
+        let mut outer_error = lcp.error(&anchor);
         let mut eps = 1e-2 * lcp.m.max_abs().max(Real::MIN_POSITIVE);
         let mut iterations = 0;
         let mut termination = Termination::MaxIterations;
         for _ in 0..self.opts.proximal_steps {
-            let out = fb.solve_proximal(lcp, &anchor.clone(), &anchor, eps, &p);
+            let budget = self.opts.proximal_iterations.saturating_sub(iterations);
+            if budget == 0 {
+                break;
+            }
+            let p = NewtonParams {
+                tol: (0.1 * outer_error).max(0.1 * self.opts.tol),
+                max_iter: budget.min(self.opts.newton.max_iter),
+                ..self.newton_params()
+            };
+            let start = anchor.clone();
+            let out = fb.solve_proximal(lcp, &start, &anchor, eps, &p);
             iterations += out.iterations;
             anchor.copy_from_slice(fb.z());
-            if lcp.error(&anchor) <= self.opts.tol {
+            outer_error = lcp.error(&anchor);
+            if outer_error <= self.opts.tol {
                 termination = Termination::Converged;
+                break;
+            }
+            if self.out_of_time() {
+                termination = Termination::TimeLimit;
                 break;
             }
             eps *= 0.1;
         }
-        // Finish with a plain Newton pass from the proximal point (fast local convergence).
-        let fin = fb.solve(lcp, &anchor, &self.newton_params());
-        iterations += fin.iterations;
-        if fin.termination == Termination::Converged {
-            termination = Termination::Converged;
+        if termination != Termination::Converged && !self.out_of_time() {
+            // Finish with a plain Newton pass from the proximal point (fast local convergence).
+            let fin = fb.solve(lcp, &anchor, &self.newton_params());
+            iterations += fin.iterations;
+            if fin.termination == Termination::Converged {
+                termination = Termination::Converged;
+            }
+            anchor.copy_from_slice(fb.z());
         }
-        self.record(MethodUsed::ProximalNewton, iterations, termination, t, fb.z().to_vec());
-        if self.converged() {
+        self.record(MethodUsed::ProximalNewton, iterations, termination, t, anchor);
+        if self.converged() || self.out_of_time() {
             return;
         }
         // Certified fall-back: Lemke, then polish.

@@ -96,3 +96,30 @@ fn degenerate_start_is_handled() {
     assert!(z.iter().all(|v| v.is_finite()));
     assert!((z[2] - 1.0).abs() < 1e-12);
 }
+
+/// Regression: a separated friction contact leaves its slack γ undetermined, so H is singular
+/// exactly there; the solver used to fall back to gradient steps at every iteration from a warm
+/// start (hundreds of iterations). With the regularised direction it converges quadratically.
+#[test]
+fn warm_start_with_separated_contacts_converges_quadratically() {
+    use crate::lcp::generator::{friction_lcp, FrictionParams};
+    let g = friction_lcp(&FrictionParams { contacts: 40, seed: 3, ..Default::default() });
+    let (z_star, out) = solve_from_zero(&g.lcp, &NewtonParams { tol: 1e-10, max_iter: 200, ..Default::default() });
+    // The reference may come from any method; get it to 1e-10 with the policy if Newton alone
+    // cannot.
+    let z_star = if out.termination == Termination::Converged {
+        z_star
+    } else {
+        crate::lcp::policy::solve(&g.lcp, &crate::lcp::SolveOptions { tol: 1e-10, ..Default::default() }).z
+    };
+    let mut next = g.lcp.clone();
+    let mut rng = crate::rng::Rng::new(99);
+    for q in &mut next.q {
+        *q *= 1.0 + 0.01 * rng.normal();
+    }
+    let mut s = FbNewton::new(&next);
+    let out = s.solve(&next, &z_star, &NewtonParams { tol: 1e-8, ..Default::default() });
+    assert_eq!(out.termination, Termination::Converged, "{out:?}");
+    assert!(out.iterations <= 10 && out.gradient_steps == 0, "{out:?}");
+    assert!(out.regularised_steps > 0, "the problem no longer exercises the singular case");
+}

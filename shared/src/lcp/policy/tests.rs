@@ -83,13 +83,18 @@ proptest! {
 }
 
 #[test]
-fn murty_16_is_solved_by_newton_not_lemke() {
+fn murty_16_is_solved_without_lemke() {
+    // Lemke would take 2¹⁶ − 1 pivots here: the policy must not run it first.
     let lcp = murty(16);
-    let r = solve(&lcp, &opts(1e-8));
-    assert_eq!(r.status, Status::Converged);
-    assert_eq!(r.method, MethodUsed::FbNewton);
-    assert_eq!(r.stages.len(), 1, "no fall-back needed");
-    assert!((r.z[15] - 65536.0).abs() < 1e-6 * 65536.0);
+    for warmup in [0, 20] {
+        let r = solve(&lcp, &SolveOptions { pgs_warmup: warmup, ..opts(1e-8) });
+        assert_eq!(r.status, Status::Converged);
+        assert!(r.stages.iter().all(|s| s.method != MethodUsed::Lemke), "{:?}", r.stages);
+        assert!((r.z[15] - 65536.0).abs() < 1e-6 * 65536.0);
+        if warmup == 0 {
+            assert_eq!((r.method, r.stages.len()), (MethodUsed::FbNewton, 1), "Newton alone suffices");
+        }
+    }
 }
 
 #[test]
