@@ -28,11 +28,18 @@ pub struct PgsParams {
     pub refresh: usize,
     /// Wall-time limit, seconds [none].
     pub time_limit: Option<Real>,
+    /// Stop as stagnated when the error falls by less than this factor per sweep, on average
+    /// over the last [`CONTRACTION_WINDOW`] sweeps [none: never]. The policy uses it to hand
+    /// over to Newton as soon as PGS's linear convergence is slow.
+    pub min_contraction: Option<Real>,
 }
+
+/// Sweeps over which the contraction rate of `min_contraction` is averaged.
+pub const CONTRACTION_WINDOW: usize = 5;
 
 impl Default for PgsParams {
     fn default() -> Self {
-        Self { tol: 1e-5, max_sweeps: 10_000, omega: 1.0, refresh: 20, time_limit: None }
+        Self { tol: 1e-5, max_sweeps: 10_000, omega: 1.0, refresh: 20, time_limit: None, min_contraction: None }
     }
 }
 
@@ -74,6 +81,7 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
     }
     let lemke_params = LemkeParams::default();
     let mut error = natural_map_error(&z, &w, scale);
+    let mut history = [error; CONTRACTION_WINDOW];
     let mut sweeps = 0;
     let termination = loop {
         if error <= p.tol {
@@ -84,6 +92,14 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
         }
         if p.time_limit.is_some_and(|t| start.elapsed().as_secs_f64() > t) {
             break Termination::TimeLimit;
+        }
+        if let Some(c) = p.min_contraction {
+            // history holds the errors of the last WINDOW sweeps, oldest at sweeps % WINDOW.
+            let old = history[sweeps % CONTRACTION_WINDOW];
+            if sweeps >= CONTRACTION_WINDOW && (error.is_nan() || error >= old * c.powi(CONTRACTION_WINDOW as i32)) {
+                break Termination::Stagnated;
+            }
+            history[sweeps % CONTRACTION_WINDOW] = error;
         }
         for ((&s, &o), loc) in sizes.iter().zip(&offsets).zip(&local) {
             match loc {
@@ -120,6 +136,9 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
             lcp.w(&z, &mut w);
         }
         error = natural_map_error(&z, &w, scale);
+        if !error.is_finite() {
+            break Termination::Diverged;
+        }
     };
     // Report the error of the returned z computed afresh.
     let error = lcp.error(&z);

@@ -2,8 +2,9 @@
 //!
 //! `auto` (SOLVER.md): (0) a few projected Gauss–Seidel sweeps as Newton's warm start (cheap:
 //! one pass over M each; `pgs_warmup`, 0 turns it off); (1) FB Newton; (2) on failure, proximal-point FB
-//! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) Lemke
-//! with the lexicographic rule, its answer polished by FB Newton; (4) otherwise the best iterate
+//! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) a long
+//! PGS run polished by Newton (`pgs_fallback`, cheap, uncertified); (4) Lemke
+//! with the lexicographic rule, its answer polished by FB Newton; (5) otherwise the best iterate
 //! with an honest status. `infeasible` is reported only on two pieces of evidence together:
 //! Lemke ended on a secondary ray and Newton stopped at a stationary point of ψ, stagnated or
 //! failed its line search (not merely ran out of iterations or time). For a copositive-plus M the
@@ -54,10 +55,17 @@ pub struct SolveOptions {
     pub lemke: LemkeParams,
     /// PGS's parameters (its `tol` is overridden by `tol`).
     pub pgs: PgsParams,
-    /// `auto` only: (block) PGS sweeps run before Newton, as its warm start [20]; 0 gives the
-    /// Newton-first policy of SOLVER.md literally. Measured in BENCHMARKS.md: on friction LCPs
-    /// it brings Newton within its quadratic range, so Newton then takes 1–4 iterations.
+    /// `auto` only: (block) PGS sweeps at most before Newton, as its warm start [200]; 0 gives
+    /// the Newton-first policy of SOLVER.md literally. Measured in BENCHMARKS.md: on friction
+    /// LCPs it brings Newton within its quadratic range, so Newton then takes 1–4 iterations.
     pub pgs_warmup: usize,
+    /// `auto` only: the warm-up hands over to Newton as soon as PGS's error falls by less than
+    /// this factor per sweep (averaged over 5 sweeps) [0.95]: PGS goes on while it converges
+    /// fast, Newton takes over where it is slow.
+    pub pgs_warmup_contraction: Real,
+    /// `auto` only: PGS sweeps at most of the fall-back run between proximal Newton and Lemke
+    /// [2000]; 0 skips it.
+    pub pgs_fallback: usize,
     /// Wall-time limit of the whole solve, seconds; each stage gets what is left [none].
     pub time_limit: Option<Real>,
 }
@@ -72,7 +80,9 @@ impl Default for SolveOptions {
             proximal_iterations: 60,
             lemke: LemkeParams::default(),
             pgs: PgsParams::default(),
-            pgs_warmup: 20,
+            pgs_warmup: 200,
+            pgs_warmup_contraction: 0.95,
+            pgs_fallback: 2000,
             time_limit: None,
         }
     }
@@ -97,7 +107,7 @@ pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
             run.lemke();
         }
         Method::Pgs => {
-            run.pgs(z0, opts.pgs.max_sweeps);
+            run.pgs(z0, opts.pgs.max_sweeps, None);
         }
         Method::Auto => run.auto(z0),
     }
@@ -130,6 +140,10 @@ impl Run<'_> {
         }
     }
 
+    fn best_z(&self) -> Vec<Real> {
+        self.best.as_ref().map_or_else(|| vec![0.0; self.lcp.n()], |b| b.2.clone())
+    }
+
     fn out_of_time(&self) -> bool {
         self.deadline.is_some_and(|d| Instant::now() >= d)
     }
@@ -138,10 +152,11 @@ impl Run<'_> {
         NewtonParams { tol: self.opts.tol, time_limit: self.remaining(self.opts.newton.time_limit), ..self.opts.newton }
     }
 
-    fn pgs(&mut self, z0: &[Real], max_sweeps: usize) -> Vec<Real> {
+    fn pgs(&mut self, z0: &[Real], max_sweeps: usize, min_contraction: Option<Real>) -> Vec<Real> {
         let p = PgsParams {
             tol: self.opts.tol,
             max_sweeps,
+            min_contraction: min_contraction.or(self.opts.pgs.min_contraction),
             time_limit: self.remaining(self.opts.pgs.time_limit),
             ..self.opts.pgs
         };
@@ -160,8 +175,14 @@ impl Run<'_> {
         t: Instant,
         z: Vec<Real>,
     ) -> Real {
-        let z: Vec<Real> = if z.iter().all(|v| v.is_finite()) { z } else { vec![0.0; self.lcp.n()] };
-        let error = self.lcp.error(&z);
+        // A diverged iterate (non-finite, or so large its error overflows) is replaced by zero:
+        // the report must stay finite.
+        let mut z: Vec<Real> = if z.iter().all(|v| v.is_finite()) { z } else { vec![0.0; self.lcp.n()] };
+        let mut error = self.lcp.error(&z);
+        if !error.is_finite() {
+            z.fill(0.0);
+            error = self.lcp.error(&z);
+        }
         self.stages.push(Stage { method, iterations, termination, error, seconds: t.elapsed().as_secs_f64() });
         if self.best.as_ref().is_none_or(|b| error < b.0) {
             self.best = Some((error, method, z));
@@ -189,7 +210,7 @@ impl Run<'_> {
         let mut fb = FbNewton::new(lcp);
         let warm;
         let z0 = if self.opts.pgs_warmup > 0 {
-            warm = self.pgs(z0, self.opts.pgs_warmup);
+            warm = self.pgs(z0, self.opts.pgs_warmup, Some(self.opts.pgs_warmup_contraction));
             if self.converged() {
                 return;
             }
@@ -252,6 +273,20 @@ impl Run<'_> {
         self.record(MethodUsed::ProximalNewton, iterations, termination, t, anchor);
         if self.converged() || self.out_of_time() {
             return;
+        }
+        // Cheap, uncertified fall-back: a long PGS run from the best point, polished by Newton.
+        // It costs one pass over M per sweep where a Lemke pivot costs O(n²).
+        if self.opts.pgs_fallback > 0 {
+            let from = self.best_z();
+            let z = self.pgs(&from, self.opts.pgs_fallback, None);
+            if !self.converged() && !self.out_of_time() {
+                let t = Instant::now();
+                let out = fb.solve(lcp, &z, &self.newton_params());
+                self.record(MethodUsed::PgsPolished, out.iterations, out.termination, t, fb.z().to_vec());
+            }
+            if self.converged() || self.out_of_time() {
+                return;
+            }
         }
         // Certified fall-back: Lemke, then polish.
         let (lemke_end, z) = self.lemke();

@@ -41,6 +41,8 @@ pub enum Termination {
     TimeLimit,
     /// The method cannot run on this matrix (e.g. PGS with a non-positive diagonal entry).
     Inapplicable,
+    /// The iterates grew without bound (PGS on a matrix it does not converge for).
+    Diverged,
 }
 
 /// Which method produced an answer.
@@ -57,6 +59,8 @@ pub enum MethodUsed {
     LemkePolished,
     /// Projected Gauss–Seidel.
     Pgs,
+    /// PGS followed by an FB Newton polish.
+    PgsPolished,
 }
 
 /// One method's run inside a solve.

@@ -118,6 +118,7 @@ fn a_problem_without_solution_by_ray_alone_is_not_called_infeasible_if_newton_on
     let mut o = opts(1e-8);
     o.newton.max_iter = 1;
     o.proximal_steps = 0;
+    o.pgs_warmup = 0;
     let r = solve(&lcp, &o);
     assert_eq!(r.status, Status::NotConverged, "{:?}", r.stages);
 }
@@ -129,6 +130,8 @@ fn lemke_fallback_is_polished() {
     let mut o = opts(1e-10);
     o.newton.max_iter = 0;
     o.proximal_steps = 0;
+    o.pgs_warmup = 0;
+    o.pgs_fallback = 0;
     let r = solve(&lcp, &o);
     assert_eq!(r.status, Status::Converged, "{:?}", r.stages);
     assert!(matches!(r.method, MethodUsed::Lemke | MethodUsed::LemkePolished));
