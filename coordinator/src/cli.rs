@@ -74,7 +74,7 @@ enum LcpCommand {
         #[arg(long, default_value_t = 2026)]
         seed: u64,
         /// Per method and problem, give up after this many seconds.
-        #[arg(long, default_value_t = 20.0)]
+        #[arg(long, default_value_t = 10.0)]
         time_limit: f64,
         /// Lemke is skipped above this size (its pivots cost O(n²) each).
         #[arg(long, default_value_t = 1500)]

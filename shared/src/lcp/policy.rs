@@ -207,7 +207,6 @@ impl Run<'_> {
 
     fn auto(&mut self, z0: &[Real]) {
         let lcp = self.lcp;
-        let mut fb = FbNewton::new(lcp);
         let warm;
         let z0 = if self.opts.pgs_warmup > 0 {
             warm = self.pgs(z0, self.opts.pgs_warmup, Some(self.opts.pgs_warmup_contraction));
@@ -224,6 +223,8 @@ impl Run<'_> {
         } else {
             z0
         };
+        // Built only now: its symbolic factorisation is wasted work when PGS has finished.
+        let mut fb = FbNewton::new(lcp);
         let first = self.newton(&mut fb, z0, MethodUsed::FbNewton);
         if self.converged() || self.out_of_time() {
             return;
