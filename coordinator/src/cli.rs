@@ -88,7 +88,7 @@ enum LcpCommand {
 /// The `--method` values.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum MethodArg {
-    /// Newton, then proximal Newton, then Lemke + polish.
+    /// The policy: PGS warm-up, FB Newton, proximal Newton, PGS + polish, Lemke + polish.
     Auto,
     /// Fischer–Burmeister Newton alone.
     FbNewton,

@@ -15,8 +15,10 @@ fn main() -> std::process::ExitCode {
     match cli::run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            let bad_input = e.chain().any(|c| c.downcast_ref::<cli::BadInput>().is_some());
+            // The chain, outermost first, without the BadInput marker itself.
+            let bad_input = e.chain().any(|c| c.is::<cli::BadInput>());
+            let parts: Vec<String> = e.chain().filter(|c| !c.is::<cli::BadInput>()).map(|c| c.to_string()).collect();
+            eprintln!("error: {}", parts.join(": "));
             std::process::ExitCode::from(if bad_input { 2 } else { 1 })
         }
     }

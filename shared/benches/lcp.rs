@@ -5,8 +5,9 @@
 //! iteration counts of each method are printed beside the times.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use shared::lcp::fb_newton::{FbNewton, NewtonParams};
 use shared::lcp::generator::{friction_lcp, FrictionParams};
-use shared::lcp::{solve, Method, SolveOptions};
+use shared::lcp::{solve, Factorisation, Method, SolveOptions};
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("friction_1800");
@@ -33,5 +34,36 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Dense against sparse LU inside FB Newton: the evidence for `linsolve::choose`. Time per
+/// solve of a fixed number of Newton iterations (5, stagnation off), so the ratio is the ratio
+/// of per-iteration costs.
+fn factorisation(c: &mut Criterion) {
+    let mut group = c.benchmark_group("newton_5_iterations");
+    group.sample_size(10);
+    for contacts in [20, 100, 300] {
+        for (label, per_fibre) in [("sparse", 2.0), ("dense", 8.0)] {
+            let p = FrictionParams {
+                contacts,
+                directions: 4,
+                contacts_per_fibre: per_fibre,
+                seed: 5,
+                ..Default::default()
+            };
+            let lcp = friction_lcp(&p).lcp;
+            let fill = lcp.m.nnz() as f64 / (lcp.n() * lcp.n()) as f64;
+            eprintln!("n = {} {label} contact: M {:.0} % full", lcp.n(), 100.0 * fill);
+            let params =
+                NewtonParams { tol: 0.0, max_iter: 5, stagnation_window: usize::MAX, ..NewtonParams::default() };
+            let z0 = vec![0.0; lcp.n()];
+            for kind in [Factorisation::Dense, Factorisation::Sparse] {
+                let mut fb = FbNewton::with_factorisation(&lcp, kind);
+                let id = BenchmarkId::new(format!("{kind:?}"), format!("{}-{label}", lcp.n()));
+                group.bench_function(id, |b| b.iter(|| fb.solve(&lcp, &z0, &params)));
+            }
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, factorisation);
 criterion_main!(benches);

@@ -2,7 +2,7 @@
 //! with a counting global allocator, after a first solve has sized every buffer.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use shared::lcp::fb_newton::{FbNewton, NewtonParams};
 use shared::lcp::generator::{friction_lcp, FrictionParams};
@@ -10,13 +10,26 @@ use shared::lcp::{Factorisation, Lcp};
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread (tests run in parallel threads; const-initialised, so
+    /// reading it never allocates).
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count() -> usize {
+    ALLOCATIONS.with(Cell::get)
+}
+
+fn bump() {
+    // try_with: the allocator may run while this thread's locals are being torn down.
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
 
 #[allow(unsafe_code)]
 // SAFETY: forwards to the system allocator unchanged; only counts calls.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        bump();
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(layout) }
     }
@@ -25,7 +38,7 @@ unsafe impl GlobalAlloc for Counting {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        bump();
         // SAFETY: same contract as the caller's.
         unsafe { System.realloc(ptr, layout, new_size) }
     }
@@ -34,22 +47,46 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// Allocations of a solve of `lcp` with q perturbed (other pivots than the sizing solve),
+/// after a first solve of `lcp` itself has sized the buffers.
 fn allocations_of_second_solve(lcp: &Lcp, kind: Factorisation) -> (usize, usize) {
     let mut fb = FbNewton::with_factorisation(lcp, kind);
     let z0 = vec![0.0; lcp.n()];
     let p = NewtonParams { tol: 1e-10, ..NewtonParams::default() };
     fb.solve(lcp, &z0, &p);
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
-    let out = fb.solve(lcp, &z0, &p);
-    (ALLOCATIONS.load(Ordering::Relaxed) - before, out.iterations)
+    let mut other = lcp.clone();
+    for (i, q) in other.q.iter_mut().enumerate() {
+        *q *= 1.0 + 0.05 * ((i * 7919 % 13) as f64 / 13.0 - 0.5);
+    }
+    let before = count();
+    let out = fb.solve(&other, &z0, &p);
+    (count() - before, out.iterations)
 }
 
 #[test]
-fn newton_iterations_do_not_allocate() {
+fn dense_newton_iterations_do_not_allocate() {
     let lcp = friction_lcp(&FrictionParams { contacts: 60, seed: 4, ..Default::default() }).lcp;
-    for kind in [Factorisation::Dense, Factorisation::Sparse] {
-        let (allocs, iterations) = allocations_of_second_solve(&lcp, kind);
-        assert!(iterations >= 3, "{kind:?}: too easy a problem to test the loop ({iterations} iterations)");
-        assert_eq!(allocs, 0, "{kind:?}: {allocs} allocations in a solve of {iterations} iterations");
+    let (allocs, iterations) = allocations_of_second_solve(&lcp, Factorisation::Dense);
+    assert!(iterations >= 3, "too easy a problem to test the loop ({iterations} iterations)");
+    assert_eq!(allocs, 0, "{allocs} allocations in a solve of {iterations} iterations");
+}
+
+/// The simplicial sparse path: faer's numeric LU may grow its buffers when a pivot sequence
+/// needs more fill than any before. On a sparse- and a dense-contact problem, a re-solve with
+/// other data allocates at most a few times, never per iteration. (faer's supernodal LU, the
+/// default `Sparse` on dense patterns, allocates in every factorisation: see linsolve.rs.)
+#[test]
+fn simplicial_sparse_newton_iterations_allocate_at_most_a_few_times() {
+    for per_fibre in [2.0, 8.0] {
+        let p = FrictionParams { contacts: 300, contacts_per_fibre: per_fibre, seed: 4, ..Default::default() };
+        let lcp = friction_lcp(&p).lcp;
+        let (allocs, iterations) = allocations_of_second_solve(&lcp, Factorisation::SparseSimplicial);
+        assert!(iterations >= 3, "too easy a problem to test the loop ({iterations} iterations)");
+        eprintln!("{per_fibre} contacts per fibre: {allocs} allocations in {iterations} iterations");
+        assert!(allocs < iterations.min(4), "{allocs} allocations in a solve of {iterations} iterations");
+        // For the record (BENCHMARKS.md), not asserted: faer's own choice, which is supernodal on
+        // the dense-contact pattern.
+        let (allocs, iterations) = allocations_of_second_solve(&lcp, Factorisation::Sparse);
+        eprintln!("  faer's choice: {allocs} allocations in {iterations} iterations");
     }
 }

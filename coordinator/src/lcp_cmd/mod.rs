@@ -17,11 +17,18 @@ pub fn options(method: Method, tol: f64) -> SolveOptions {
     SolveOptions { method, tol, ..SolveOptions::default() }
 }
 
+/// Checks that a command-line number is finite and positive (bad input otherwise).
+pub fn positive(flag: &str, v: f64) -> anyhow::Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(anyhow::Error::new(BadInput).context(format!("{flag}: expected a finite positive number, found {v}")))
+    }
+}
+
 /// `tuftsweep lcp solve`.
 pub fn solve(problem: &Path, q: Option<&Path>, method: Method, tol: f64, json: bool) -> anyhow::Result<()> {
-    if !(tol > 0.0 && tol.is_finite()) {
-        return Err(anyhow::Error::new(BadInput).context(format!("--tol: expected a positive number, found {tol}")));
-    }
+    positive("--tol", tol)?;
     let lcp = read_problem(problem, q).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?;
     let report = solve_lcp(&lcp, &options(method, tol));
     let mut out = std::io::stdout().lock();
@@ -61,6 +68,7 @@ fn status_name(s: Status) -> &'static str {
 
 /// `tuftsweep lcp check DIR`.
 pub fn check(dir: &Path, tol: f64, method: Method) -> anyhow::Result<()> {
+    positive("--tol", tol)?;
     let refs_path = dir.join("reference_solutions.json");
     let refs_text = std::fs::read_to_string(&refs_path)
         .with_context(|| format!("{}: cannot read the reference solutions", refs_path.display()))
@@ -81,7 +89,15 @@ pub fn check(dir: &Path, tol: f64, method: Method) -> anyhow::Result<()> {
     let mut failures = Vec::new();
     for f in &files {
         let name = f.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
-        let lcp = read_problem(f, None).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?;
+        let lcp = match read_problem(f, None) {
+            Ok(lcp) => lcp,
+            Err(e) => {
+                // One unreadable file is a failed check, not the end of the run.
+                writeln!(out, "| {name} | – | – | unreadable: {e} | – | – | – | – | NO |")?;
+                failures.push(name.clone());
+                continue;
+            }
+        };
         let report = solve_lcp(&lcp, &options(method, tol));
         let expected = match refs.get(&name) {
             Some(r) if r.get("z_ref").is_some() => Some(Status::Converged),

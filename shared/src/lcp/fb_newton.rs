@@ -3,12 +3,15 @@
 //! φ(a, b) = √(a² + b²) − a − b, Φ_i = φ(z_i, w_i), merit ψ = ½‖Φ‖². Newton system
 //! H d = −Φ with H = diag(D_a) + diag(D_b) M; at degenerate indices (z_i = w_i = 0) the element of
 //! De Luca, Facchinei & Kanzow (Math. Programming 75, 1996) built from e (1 on the degenerate
-//! set) and M e. Armijo line search on ψ; gradient step −∇ψ = −Hᵀ Φ when the Newton direction
-//! is not a descent direction or the system is singular.
+//! set) and M e. Armijo line search on ψ. Where H is singular (the LCP's solution is not unique
+//! there, e.g. the slack γ of a separated friction contact) the direction of the regularised
+//! H + δ·diag(D_b) is tried first; the gradient step −∇ψ = −Hᵀ Φ is taken when no Newton
+//! direction is a descent direction.
 //!
 //! The solver optionally works on the shifted problem LCP(M + εI, q̃), which the proximal-point
 //! fall-back of the policy uses. All vectors are allocated in [`FbNewton::new`]; the iteration
-//! loop does not allocate.
+//! loop allocates nothing itself, and nothing at all with dense or simplicial sparse LU
+//! (`tests/no_alloc.rs`); faer's supernodal sparse LU allocates inside each factorisation.
 
 use std::time::Instant;
 
@@ -17,10 +20,16 @@ use crate::lcp::problem::{natural_map_error, Lcp};
 use crate::lcp::report::Termination;
 use crate::lcp::Real;
 
-/// The Fischer–Burmeister function φ(a, b) = √(a² + b²) − a − b, computed without overflow.
+/// The Fischer–Burmeister function φ(a, b) = √(a² + b²) − a − b, computed without overflow,
+/// and without cancellation where a, b > 0 (there it equals −2ab / (√(a² + b²) + a + b)).
 #[inline]
 pub fn fb(a: Real, b: Real) -> Real {
-    a.hypot(b) - a - b
+    let r = a.hypot(b);
+    if a > 0.0 && b > 0.0 {
+        -2.0 * a * b / (r + a + b)
+    } else {
+        r - a - b
+    }
 }
 
 /// The partial derivatives (∂φ/∂a, ∂φ/∂b) where φ is differentiable ((a, b) ≠ 0).

@@ -89,7 +89,7 @@ impl Default for FrictionParams {
 impl FrictionParams {
     /// Unknowns of the LCP this produces.
     pub fn unknowns(&self) -> usize {
-        self.contacts * (2 + self.directions)
+        self.contacts.max(1) * (2 + self.directions.max(2))
     }
 }
 

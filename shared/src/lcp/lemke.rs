@@ -29,11 +29,14 @@ pub struct LemkeParams {
     pub tie_tol: Real,
     /// Wall-time limit, seconds [none].
     pub time_limit: Option<Real>,
+    /// Larger problems are refused (`Inapplicable`): the dense tableau takes 8·n·(n+1) bytes,
+    /// 128 MB at the default [4000].
+    pub max_n: usize,
 }
 
 impl Default for LemkeParams {
     fn default() -> Self {
-        Self { max_pivots: None, pivot_tol: 1e-11, tie_tol: 1e-9, time_limit: None }
+        Self { max_pivots: None, pivot_tol: 1e-11, tie_tol: 1e-9, time_limit: None, max_n: 4000 }
     }
 }
 
@@ -65,6 +68,12 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
     if lcp.q.iter().all(|&qi| qi >= 0.0) {
         return LemkeOutcome { termination: Termination::Converged, pivots: 0, z };
     }
+    if n > p.max_n {
+        return LemkeOutcome { termination: Termination::Inapplicable, pivots: 0, z };
+    }
+    // Ties are relative to the ratio, with an absolute floor at 1e-12 of the data's scale (not
+    // at 1, which would merge distinct small ratios).
+    let floor = 1e-12 * lcp.q.iter().fold(0.0 as Real, |a, v| a.max(v.abs())).max(Real::MIN_POSITIVE);
     // Tableau rows: [B⁻¹ (n entries) | b̄], row major, width n + 1.
     let width = n + 1;
     let mut t = vec![0.0; n * width];
@@ -82,9 +91,9 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
     let mut r = 0;
     for i in 1..n {
         let (qi, qr) = (lcp.q[i], lcp.q[r]);
-        if qi < qr - p.tie_tol * qr.abs().max(1.0) {
+        if qi < qr - p.tie_tol * qr.abs().max(floor) {
             r = i;
-        } else if (qi - qr).abs() <= p.tie_tol * qr.abs().max(1.0) && i > r {
+        } else if (qi - qr).abs() <= p.tie_tol * qr.abs().max(floor) && i > r {
             // lexicographic tie-break on −e_i: the larger index gives the larger −[q, e] row.
             // Rows of B⁻¹ = I: −e_i vs −e_r; compare at column min(i, r) = r: −1 (for r) vs 0.
             // The lexicographic max is therefore the row i with the later index.
@@ -143,7 +152,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
         }
         ties.clear();
         for i in 0..n {
-            if col[i] > ptol && t[i * width + n] / col[i] <= theta + p.tie_tol * theta.abs().max(1.0) {
+            if col[i] > ptol && t[i * width + n] / col[i] <= theta + p.tie_tol * theta.abs().max(floor) {
                 ties.push(i);
             }
         }
@@ -169,7 +178,7 @@ fn lexicographic_min(t: &[Real], width: usize, col: &[Real], rows: &mut Vec<usiz
             break;
         }
         let best = rows.iter().map(|&i| t[i * width + k] / col[i]).fold(Real::INFINITY, Real::min);
-        rows.retain(|&i| t[i * width + k] / col[i] <= best + tie_tol * best.abs().max(1.0));
+        rows.retain(|&i| t[i * width + k] / col[i] <= best + tie_tol * best.abs().max(1e-12));
     }
     rows[0]
 }

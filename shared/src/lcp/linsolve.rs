@@ -3,16 +3,21 @@
 //! Dense partial-pivot LU for small or dense problems; sparse LU for large sparse ones, with the
 //! symbolic factorisation computed once per pattern (the pattern of M plus the diagonal) and
 //! only the numeric factorisation redone per Newton iteration (SOLVER.md's measurements: dense LU
-//! to ~1000 unknowns, sparse beyond when the coupling is local). All scratch is allocated when
-//! the solver is built; `solve` does not allocate on the dense path. faer's sparse numeric
-//! factorisation keeps its own buffers in `NumericLu`, which it grows on the first call and then
-//! reuses.
+//! to ~1000 unknowns, sparse beyond when the coupling is local; here sparse wins from ~100
+//! unknowns on the generator's problems, BENCHMARKS.md). Every solve checks its residual, so a
+//! near-singular H is reported as singular on both paths. All scratch is allocated when the
+//! solver is built; the dense path never allocates in `solve`. faer's simplicial sparse LU keeps
+//! its buffers in `NumericLu` and grows them only when a pivot sequence needs more fill than any
+//! before; its supernodal LU (which faer picks for denser patterns, and which is 5–7× faster
+//! there, BENCHMARKS.md) allocates contribution blocks in every factorisation. The policy takes
+//! faer's choice; `Factorisation::SparseSimplicial` forces the allocation-free path.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::{factor, solve as dense_solve};
 use faer::perm::PermRef;
 use faer::reborrow::{Reborrow, ReborrowMut};
-use faer::sparse::linalg::lu::{factorize_symbolic_lu, NumericLu, SymbolicLu};
+use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuSymbolicParams, NumericLu, SymbolicLu};
+use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
@@ -36,8 +41,13 @@ const PIVOT_RATIO: Real = 1e-13;
 pub enum Factorisation {
     /// Dense partial-pivot LU.
     Dense,
-    /// Sparse LU with a reused symbolic factorisation.
+    /// Sparse LU with a reused symbolic factorisation; faer picks simplicial or supernodal by
+    /// the pattern's flop ratio (supernodal is 5–7× faster on dense-contact patterns, but
+    /// allocates its contribution blocks in every numeric factorisation).
     Sparse,
+    /// Sparse LU forced simplicial: never allocates after the first solves (slower on dense
+    /// contact patterns).
+    SparseSimplicial,
 }
 
 /// Chooses the factorisation by size and fill.
@@ -51,28 +61,41 @@ pub(crate) fn choose(m: &Matrix) -> Factorisation {
     }
 }
 
-pub(crate) enum LinSolver {
+enum Factor {
     Dense(DenseLu),
     Sparse(Box<SparseLu>),
+}
+
+/// A relative residual ‖H x − r‖∞ / ‖r‖∞ above this marks the solve failed (near-singular H:
+/// the sparse LU accepts any non-zero pivot, so a bad solve shows only in its residual).
+const RESIDUAL_TOL: Real = 1e-6;
+
+pub(crate) struct LinSolver {
+    factor: Factor,
+    rhs0: Vec<Real>,
+    mx: Vec<Real>,
 }
 
 impl LinSolver {
     /// Builds the solver (and all its scratch) for matrices shaped like `m`.
     pub(crate) fn new(m: &Matrix, kind: Factorisation) -> Self {
-        match kind {
-            Factorisation::Dense => LinSolver::Dense(DenseLu::new(m.nrows())),
-            Factorisation::Sparse => LinSolver::Sparse(Box::new(SparseLu::new(m))),
-        }
+        let factor = match kind {
+            Factorisation::Dense => Factor::Dense(DenseLu::new(m.nrows())),
+            Factorisation::Sparse => Factor::Sparse(Box::new(SparseLu::new(m, false))),
+            Factorisation::SparseSimplicial => Factor::Sparse(Box::new(SparseLu::new(m, true))),
+        };
+        Self { factor, rhs0: vec![0.0; m.nrows()], mx: vec![0.0; m.nrows()] }
     }
 
     pub(crate) fn kind(&self) -> Factorisation {
-        match self {
-            LinSolver::Dense(_) => Factorisation::Dense,
-            LinSolver::Sparse(_) => Factorisation::Sparse,
+        match &self.factor {
+            Factor::Dense(_) => Factorisation::Dense,
+            Factor::Sparse(s) if s.simplicial => Factorisation::SparseSimplicial,
+            Factor::Sparse(_) => Factorisation::Sparse,
         }
     }
 
-    /// Solves `(diag(a) + diag(b)(M + shift·I)) x = rhs` in place.
+    /// Solves `(diag(a) + diag(b)(M + shift·I)) x = rhs` in place; checks the residual.
     pub(crate) fn solve(
         &mut self,
         m: &Matrix,
@@ -81,11 +104,30 @@ impl LinSolver {
         shift: Real,
         rhs: &mut [Real],
     ) -> Result<(), Singular> {
-        match self {
-            LinSolver::Dense(d) => d.solve(m, a, b, shift, rhs),
-            LinSolver::Sparse(s) => s.solve(m, a, b, shift, rhs),
+        self.rhs0.copy_from_slice(rhs);
+        match &mut self.factor {
+            Factor::Dense(d) => d.solve(m, a, b, shift, rhs),
+            Factor::Sparse(s) => s.solve(m, a, b, shift, rhs),
         }?;
-        if rhs.iter().all(|v| v.is_finite()) {
+        if !rhs.iter().all(|v| v.is_finite()) {
+            return Err(Singular);
+        }
+        // Residual of H x = r in O(nnz), small beside the factorisation: mx = M x.
+        self.mx.fill(0.0);
+        m.for_each_col(|j, rows, vals| {
+            let xj = rhs[j];
+            match rows {
+                None => self.mx.iter_mut().zip(vals).for_each(|(o, &v)| *o += v * xj),
+                Some(rows) => rows.iter().zip(vals).for_each(|(&i, &v)| self.mx[i] += v * xj),
+            }
+        });
+        let (mut worst, mut scale) = (0.0 as Real, 0.0 as Real);
+        for i in 0..rhs.len() {
+            let hx = a[i] * rhs[i] + b[i] * (self.mx[i] + shift * rhs[i]);
+            worst = worst.max((hx - self.rhs0[i]).abs());
+            scale = scale.max(self.rhs0[i].abs());
+        }
+        if worst <= RESIDUAL_TOL * scale.max(Real::MIN_POSITIVE) {
             Ok(())
         } else {
             Err(Singular)
@@ -157,10 +199,12 @@ pub(crate) struct SparseLu {
     mem: MemBuffer,
     /// Set when the symbolic analysis failed; every solve then reports singular.
     broken: bool,
+    /// Forced simplicial.
+    simplicial: bool,
 }
 
 impl SparseLu {
-    fn new(m: &Matrix) -> Self {
+    fn new(m: &Matrix, simplicial: bool) -> Self {
         let n = m.nrows();
         // Pattern of H = pattern(M) ∪ diagonal, sorted by row within each column.
         let mut col_ptr = Vec::with_capacity(n + 1);
@@ -192,7 +236,15 @@ impl SparseLu {
         });
         let nnz = row_idx.len();
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
-        let analysed = factorize_symbolic_lu(pattern.as_ref(), Default::default());
+        let params = if simplicial {
+            LuSymbolicParams {
+                supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SIMPLICIAL,
+                ..Default::default()
+            }
+        } else {
+            LuSymbolicParams::default()
+        };
+        let analysed = factorize_symbolic_lu(pattern.as_ref(), params);
         let broken = analysed.is_err();
         let symbolic = match analysed {
             Ok(s) => s,
@@ -216,6 +268,7 @@ impl SparseLu {
             diag_slot,
             mem: MemBuffer::new(req),
             broken,
+            simplicial,
         }
     }
 
@@ -299,11 +352,50 @@ mod tests {
     }
 
     #[test]
+    fn a_missing_diagonal_is_added_to_the_pattern() {
+        // Columns with no stored diagonal (every third) and entries above and below it.
+        let n = 30;
+        let mut d = banded(n, 8);
+        for i in (0..n).step_by(3) {
+            d.set(i, i, 0.0);
+        }
+        let sparse = Matrix::Sparse(CscMatrix::from_dense(&d));
+        let dense = Matrix::Dense(d);
+        let a = vec![-2.0; n];
+        let b = vec![-0.5; n];
+        let x: Vec<Real> = (0..n).map(|i| (i as Real).sin()).collect();
+        let mut rhs = vec![0.0; n];
+        dense.mul_add(&x, &vec![0.0; n], &mut rhs);
+        for i in 0..n {
+            rhs[i] = b[i] * rhs[i] + a[i] * x[i];
+        }
+        for (m, kind) in [
+            (&sparse, Factorisation::Sparse),
+            (&sparse, Factorisation::SparseSimplicial),
+            (&dense, Factorisation::Sparse),
+            (&dense, Factorisation::Dense),
+        ] {
+            let mut s = LinSolver::new(m, kind);
+            let mut y = rhs.clone();
+            s.solve(m, &a, &b, 0.0, &mut y).unwrap();
+            let err = y.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, Real::max);
+            assert!(err < 1e-12, "{kind:?}: {err}");
+        }
+    }
+
+    #[test]
     fn singular_systems_are_reported() {
         let d = DenseMatrix::from_rows(&[&[1.0, 2.0], &[2.0, 4.0]]);
         let m = Matrix::Dense(d);
         let mut s = LinSolver::new(&m, Factorisation::Dense);
         let mut rhs = vec![1.0, 1.0];
         assert_eq!(s.solve(&m, &[0.0, 0.0], &[1.0, 1.0], 0.0, &mut rhs), Err(Singular));
+        // And on the sparse paths (a zero pivot shows as a non-finite solution there).
+        let near = Matrix::Sparse(CscMatrix::from_dense(&DenseMatrix::from_rows(&[&[1.0, 2.0], &[2.0, 4.0]])));
+        for kind in [Factorisation::Sparse, Factorisation::SparseSimplicial, Factorisation::Dense] {
+            let mut s = LinSolver::new(&near, kind);
+            let mut rhs = vec![1.0, 0.0];
+            assert_eq!(s.solve(&near, &[0.0, 0.0], &[1.0, 1.0], 0.0, &mut rhs), Err(Singular), "{kind:?}");
+        }
     }
 }

@@ -61,7 +61,9 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
     let start = Instant::now();
     let n = lcp.n();
     let scale = lcp.error_scale();
-    let sizes: Vec<usize> = lcp.blocks.clone().unwrap_or_else(|| vec![1; n]);
+    // A partition that does not cover 0..n exactly (the field is public) is ignored.
+    let sizes: Vec<usize> =
+        lcp.blocks.clone().filter(|b| b.iter().sum::<usize>() == n && !b.contains(&0)).unwrap_or_else(|| vec![1; n]);
     let mut offsets = Vec::with_capacity(sizes.len());
     let mut at = 0;
     for &s in &sizes {
@@ -132,7 +134,7 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
             }
         }
         sweeps += 1;
-        if sweeps % p.refresh == 0 {
+        if sweeps % p.refresh.max(1) == 0 {
             lcp.w(&z, &mut w);
         }
         error = natural_map_error(&z, &w, scale);

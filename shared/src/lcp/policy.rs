@@ -27,7 +27,7 @@ use crate::lcp::Real;
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
-    /// The policy: Newton, proximal Newton, Lemke + polish.
+    /// The policy: PGS warm-up, FB Newton, proximal Newton, PGS + polish, Lemke + polish.
     #[default]
     Auto,
     /// FB Newton alone.
@@ -96,7 +96,9 @@ pub fn solve(lcp: &Lcp, opts: &SolveOptions) -> SolveReport {
 /// Solves from the warm start `z0` (Lemke ignores it).
 pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
     let start = Instant::now();
-    let deadline = opts.time_limit.map(|t| start + std::time::Duration::from_secs_f64(t.max(0.0)));
+    // A limit that is NaN, negative, infinite or past the clock's range means "no limit".
+    let deadline =
+        opts.time_limit.and_then(|t| std::time::Duration::try_from_secs_f64(t).ok()).and_then(|d| start.checked_add(d));
     let mut run = Run { lcp, opts, stages: Vec::new(), best: None, infeasible: false, deadline };
     match opts.method {
         Method::FbNewton => {
@@ -152,7 +154,7 @@ impl Run<'_> {
         NewtonParams { tol: self.opts.tol, time_limit: self.remaining(self.opts.newton.time_limit), ..self.opts.newton }
     }
 
-    fn pgs(&mut self, z0: &[Real], max_sweeps: usize, min_contraction: Option<Real>) -> Vec<Real> {
+    fn pgs(&mut self, z0: &[Real], max_sweeps: usize, min_contraction: Option<Real>) -> (Termination, Vec<Real>) {
         let p = PgsParams {
             tol: self.opts.tol,
             max_sweeps,
@@ -163,7 +165,7 @@ impl Run<'_> {
         let t = Instant::now();
         let out = pgs::solve(self.lcp, z0, &p);
         self.record(MethodUsed::Pgs, out.sweeps, out.termination, t, out.z.clone());
-        out.z
+        (out.termination, out.z)
     }
 
     /// Records a stage; its error is recomputed on the original problem from `z`.
@@ -183,6 +185,13 @@ impl Run<'_> {
             z.fill(0.0);
             error = self.lcp.error(&z);
         }
+        // A method's own "converged" (Lemke: z₀ left the basis) stands only if the recomputed error
+        // agrees.
+        let termination = if termination == Termination::Converged && error > self.opts.tol {
+            Termination::Stagnated
+        } else {
+            termination
+        };
         self.stages.push(Stage { method, iterations, termination, error, seconds: t.elapsed().as_secs_f64() });
         if self.best.as_ref().is_none_or(|b| error < b.0) {
             self.best = Some((error, method, z));
@@ -209,7 +218,7 @@ impl Run<'_> {
         let lcp = self.lcp;
         let warm;
         let z0 = if self.opts.pgs_warmup > 0 {
-            warm = self.pgs(z0, self.opts.pgs_warmup, Some(self.opts.pgs_warmup_contraction));
+            warm = self.pgs(z0, self.opts.pgs_warmup, Some(self.opts.pgs_warmup_contraction)).1;
             if self.converged() {
                 return;
             }
@@ -279,8 +288,9 @@ impl Run<'_> {
         // It costs one pass over M per sweep where a Lemke pivot costs O(n²).
         if self.opts.pgs_fallback > 0 {
             let from = self.best_z();
-            let z = self.pgs(&from, self.opts.pgs_fallback, None);
-            if !self.converged() && !self.out_of_time() {
+            let (end, z) = self.pgs(&from, self.opts.pgs_fallback, None);
+            let ran = !matches!(end, Termination::Inapplicable | Termination::Diverged);
+            if ran && !self.converged() && !self.out_of_time() {
                 let t = Instant::now();
                 let out = fb.solve(lcp, &z, &self.newton_params());
                 self.record(MethodUsed::PgsPolished, out.iterations, out.termination, t, fb.z().to_vec());

@@ -88,7 +88,7 @@ impl Lcp {
         natural_map_error(z, &w, self.error_scale())
     }
 
-    /// Checks the complementarity certificate of `z` with a tolerance scaled by size and ‖M‖.
+    /// Checks the complementarity certificate of `z` against `tol` (the caller scales it).
     pub fn certificate(&self, z: &[Real], tol: Real) -> Certificate {
         let mut w = vec![0.0; self.n()];
         self.w(z, &mut w);
@@ -129,20 +129,23 @@ impl Certificate {
 
 /// The natural-map error of `z` given `w = Mz + q` and the scale `max(‖q‖, 1)`.
 pub fn natural_map_error(z: &[Real], w: &[Real], scale: Real) -> Real {
-    let s: Real = z
-        .iter()
-        .zip(w)
-        .map(|(&zi, &wi)| {
-            let r = zi - (zi - wi).max(0.0);
-            r * r
-        })
-        .sum();
-    s.sqrt() / scale
+    // Scaled like `norm2` so that entries near 1e200 do not overflow to inf/inf = NaN.
+    let r = |(&zi, &wi): (&Real, &Real)| (zi - (zi - wi).max(0.0)).abs();
+    let big = z.iter().zip(w).map(r).fold(0.0, Real::max);
+    if big == 0.0 || !big.is_finite() {
+        return big / scale;
+    }
+    let s: Real = z.iter().zip(w).map(|p| (r(p) / big).powi(2)).sum();
+    big * s.sqrt() / scale
 }
 
-/// Euclidean norm.
+/// Euclidean norm, scaled by the largest entry so that it neither overflows nor underflows.
 pub fn norm2(x: &[Real]) -> Real {
-    x.iter().map(|v| v * v).sum::<Real>().sqrt()
+    let big = x.iter().fold(0.0, |a: Real, v| a.max(v.abs()));
+    if big == 0.0 || !big.is_finite() {
+        return big;
+    }
+    big * x.iter().map(|v| (v / big).powi(2)).sum::<Real>().sqrt()
 }
 
 #[cfg(test)]

@@ -10,8 +10,9 @@ use crate::lcp::Real;
 pub enum Status {
     /// The natural-map error is at or below the tolerance.
     Converged,
-    /// The evidence says no solution exists: Lemke ended on a secondary ray *and* Newton
-    /// stagnated at a stationary point of the merit function with non-zero merit.
+    /// The evidence says no solution exists: Lemke ended on a secondary ray *and* FB Newton got
+    /// stuck at a non-solution (stationary point of the merit, stagnation or a failed line
+    /// search; not merely out of iterations). Evidence, not proof, unless M is copositive-plus.
     Infeasible,
     /// Neither of the above: the error reached is in the report.
     NotConverged,

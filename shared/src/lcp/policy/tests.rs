@@ -124,8 +124,9 @@ fn a_problem_without_solution_by_ray_alone_is_not_called_infeasible_if_newton_on
 }
 
 #[test]
-fn lemke_fallback_is_polished() {
-    // Newton disabled (zero iterations): the policy must still converge through Lemke + polish.
+fn with_newton_and_pgs_disabled_the_lemke_stage_still_converges() {
+    // Newton given zero iterations (so the polish cannot help either), PGS stages off: the
+    // answer must come from Lemke itself.
     let lcp = friction_lcp(&FrictionParams { contacts: 30, contacts_per_fibre: 8.0, ..Default::default() }).lcp;
     let mut o = opts(1e-10);
     o.newton.max_iter = 0;
@@ -135,4 +136,15 @@ fn lemke_fallback_is_polished() {
     let r = solve(&lcp, &o);
     assert_eq!(r.status, Status::Converged, "{:?}", r.stages);
     assert!(matches!(r.method, MethodUsed::Lemke | MethodUsed::LemkePolished));
+}
+
+#[test]
+fn huge_data_gives_a_finite_error() {
+    // ‖q‖² overflows: the error used to be inf/inf = NaN.
+    let lcp = Lcp::new(Matrix::Dense(DenseMatrix::from_rows(&[&[-1.0]])), vec![-1e200]).unwrap();
+    let r = solve(&lcp, &opts(1e-8));
+    check_report(&lcp, &r);
+    assert_ne!(r.status, Status::Converged);
+    let r = solve(&lcp, &SolveOptions { time_limit: Some(Real::INFINITY), ..opts(1e-8) });
+    check_report(&lcp, &r);
 }
