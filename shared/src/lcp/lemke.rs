@@ -71,9 +71,13 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
     if n > p.max_n {
         return LemkeOutcome { termination: Termination::Inapplicable, pivots: 0, z };
     }
-    // Ties are relative to the ratio, with an absolute floor at 1e-12 of the data's scale (not
-    // at 1, which would merge distinct small ratios).
-    let floor = 1e-12 * lcp.q.iter().fold(0.0 as Real, |a, v| a.max(v.abs())).max(Real::MIN_POSITIVE);
+    // Ties: ratios within tie_tol · max(|θ|, 1). The absolute floor of 1 is deliberate: on
+    // degenerate problems rounding separates ratios that are equal in exact arithmetic by far more
+    // than tie_tol·|θ|, and without the floor the lexicographic rule is not applied and Lemke
+    // cycles (measured: lcp_tobenna hit the pivot limit with a floor of 1e-12·‖q‖∞). The price is
+    // that a row whose ratio exceeds the minimum by up to 1e-9 may be chosen; the policy's Newton
+    // polish and the recomputed error absorb it.
+    let floor = 1.0;
     // Tableau rows: [B⁻¹ (n entries) | b̄], row major, width n + 1.
     let width = n + 1;
     let mut t = vec![0.0; n * width];
@@ -178,7 +182,7 @@ fn lexicographic_min(t: &[Real], width: usize, col: &[Real], rows: &mut Vec<usiz
             break;
         }
         let best = rows.iter().map(|&i| t[i * width + k] / col[i]).fold(Real::INFINITY, Real::min);
-        rows.retain(|&i| t[i * width + k] / col[i] <= best + tie_tol * best.abs().max(1e-12));
+        rows.retain(|&i| t[i * width + k] / col[i] <= best + tie_tol * best.abs().max(1.0));
     }
     rows[0]
 }
