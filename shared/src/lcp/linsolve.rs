@@ -3,8 +3,8 @@
 //! Dense partial-pivot LU for small or dense problems; sparse LU for large sparse ones, with the
 //! symbolic factorisation computed once per pattern (the pattern of M plus the diagonal) and
 //! only the numeric factorisation redone per Newton iteration (SOLVER.md's measurements: dense LU
-//! to ~1000 unknowns, sparse beyond when the coupling is local; here sparse wins from ~100
-//! unknowns on the generator's problems, BENCHMARKS.md). Every solve checks its residual, so a
+//! to ~1000 unknowns, sparse beyond when the coupling is local; on the generator's friction
+//! problems sparse wins from a few hundred unknowns, BENCHMARKS.md). Every solve checks its residual, so a
 //! near-singular H is reported as singular on both paths. All scratch is allocated when the
 //! solver is built; the dense path never allocates in `solve`. faer's simplicial sparse LU keeps
 //! its buffers in `NumericLu` and grows them only when a pivot sequence needs more fill than any
@@ -28,8 +28,10 @@ use crate::lcp::Real;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct Singular;
 
-/// Problems up to this size always use dense LU.
-const DENSE_MAX_N: usize = 100;
+/// Problems up to this size always use dense LU. Measured (`cargo bench -p shared --bench lcp`,
+/// group newton_5_iterations, BENCHMARKS.md): dense is faster at n = 120 (1.6× on a 17 % full M,
+/// 7× on a 53 % full one), sparse at n = 600 (3.5× at 3 % fill, 1.6× at 12 %) and beyond.
+const DENSE_MAX_N: usize = 200;
 /// Above `DENSE_MAX_N`, dense LU is still used when M has more than this fraction of entries.
 const DENSE_MIN_FILL: f64 = 0.30;
 /// A pivot smaller than this times the largest one marks the dense factor singular.
