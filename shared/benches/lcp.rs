@@ -34,7 +34,8 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-/// Dense against sparse LU inside FB Newton: the evidence for `linsolve::choose`. Time per
+/// Dense against sparse LU (faer's choice, and forced simplicial) inside FB Newton: the
+/// evidence for `linsolve::choose` and for keeping faer's supernodal path. Time per
 /// solve of a fixed number of Newton iterations (5, stagnation off), so the ratio is the ratio
 /// of per-iteration costs.
 fn factorisation(c: &mut Criterion) {
@@ -55,7 +56,7 @@ fn factorisation(c: &mut Criterion) {
             let params =
                 NewtonParams { tol: 0.0, max_iter: 5, stagnation_window: usize::MAX, ..NewtonParams::default() };
             let z0 = vec![0.0; lcp.n()];
-            for kind in [Factorisation::Dense, Factorisation::Sparse] {
+            for kind in [Factorisation::Dense, Factorisation::Sparse, Factorisation::SparseSimplicial] {
                 let mut fb = FbNewton::with_factorisation(&lcp, kind);
                 let id = BenchmarkId::new(format!("{kind:?}"), format!("{}-{label}", lcp.n()));
                 group.bench_function(id, |b| b.iter(|| fb.solve(&lcp, &z0, &params)));
