@@ -2,5 +2,8 @@
 //! statistics and wire types. The binaries (`tuftsweep`, `tuftsweep-worker`) stay thin and
 //! call into this crate.
 
+pub mod config;
+pub mod geometry;
 pub mod lcp;
+pub mod model;
 pub mod rng;

@@ -14,7 +14,7 @@
 
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::lcp::fb_newton::{FbNewton, NewtonOutcome, NewtonParams};
 use crate::lcp::lemke::{self, LemkeParams};
@@ -24,7 +24,7 @@ use crate::lcp::report::{MethodUsed, SolveReport, Stage, Status, Termination};
 use crate::lcp::Real;
 
 /// Which method `solve` uses.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// The policy: PGS warm-up, FB Newton, proximal Newton, PGS + polish, Lemke + polish.

@@ -1,0 +1,155 @@
+//! The solver's parameters and the fidelity knobs of MODEL.md §8.
+
+use serde::{Deserialize, Serialize};
+
+use super::{check, positive, ConfigError};
+use crate::lcp::{Method, SolveOptions};
+
+/// The LCP solver as a case uses it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SolverParams {
+    /// Natural-map error tolerance [1e-5, P].
+    pub tolerance: f64,
+    /// Method [auto].
+    pub method: Method,
+    /// FB Newton iterations at most per solve [100].
+    pub max_newton_iterations: u32,
+    /// PGS warm-up sweeps at most [200] (0: Newton first).
+    pub pgs_warmup: u32,
+    /// Wall-time limit of one solve, seconds [none].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_limit_s: Option<f64>,
+}
+
+impl Default for SolverParams {
+    fn default() -> Self {
+        Self { tolerance: 1e-5, method: Method::Auto, max_newton_iterations: 100, pgs_warmup: 200, time_limit_s: None }
+    }
+}
+
+impl SolverParams {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive(self.tolerance, "solver.tolerance")?;
+        check(
+            self.max_newton_iterations >= 1,
+            "solver.max_newton_iterations",
+            "an integer ≥ 1",
+            self.max_newton_iterations,
+        )?;
+        if let Some(t) = self.time_limit_s {
+            positive(t, "solver.time_limit_s")?;
+        }
+        Ok(())
+    }
+
+    /// The solver options these parameters mean.
+    pub fn options(&self) -> SolveOptions {
+        let mut o = SolveOptions { method: self.method, tol: self.tolerance, ..SolveOptions::default() };
+        o.newton.max_iter = self.max_newton_iterations as usize;
+        o.pgs_warmup = self.pgs_warmup as usize;
+        o.time_limit = self.time_limit_s;
+        o
+    }
+}
+
+/// The "model only what the scene needs" rules (MODEL.md §8); each can be switched off.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Reductions {
+    /// Layers below the gauge need no dynamics [true, P].
+    pub skip_unreachable_layers: bool,
+    /// Fibres that left with a tooth and touch nothing leave the contact problem [true, R].
+    pub drop_withdrawn_fibres: bool,
+    /// Contact islands are solved separately [true, C].
+    pub split_islands: bool,
+    /// Islands with no relative motion (all fibres with the feed, none carded) are not solved
+    /// [true, R].
+    pub skip_static_islands: bool,
+}
+
+impl Default for Reductions {
+    fn default() -> Self {
+        Self {
+            skip_unreachable_layers: true,
+            drop_withdrawn_fibres: true,
+            split_islands: true,
+            skip_static_islands: true,
+        }
+    }
+}
+
+/// The fidelity knobs: what the work–precision study varies.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Fidelity {
+    /// Sub-steps N_sub per tooth step [8, R: to be chosen from the work–precision front].
+    pub substeps: u32,
+    /// Friction directions n_d of the polyhedral cone [4, C; 8 is the finer option].
+    pub friction_directions: u32,
+    /// Speculative-contact margin: pairs with gap ≤ this are in the LCP, mm [0.1, R: about one
+    /// sub-step's travel of a carded point, 0.8 mm / 8].
+    pub contact_margin_mm: f64,
+    /// Baumgarte drift correction γ_B of joints, grips and cards [0.2, R].
+    pub baumgarte: f64,
+    /// Two fibres touch when some segment pair has gap ≤ this × d_f [0.05, P].
+    pub touching_tolerance: f64,
+    /// The scene-reduction rules.
+    pub reductions: Reductions,
+}
+
+impl Default for Fidelity {
+    fn default() -> Self {
+        Self {
+            substeps: 8,
+            friction_directions: 4,
+            contact_margin_mm: 0.1,
+            baumgarte: 0.2,
+            touching_tolerance: 0.05,
+            reductions: Reductions::default(),
+        }
+    }
+}
+
+impl Fidelity {
+    /// Checks every range.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        check(self.substeps >= 1, "fidelity.substeps", "an integer ≥ 1", self.substeps)?;
+        let nd = self.friction_directions;
+        check(nd >= 4 && nd.is_multiple_of(2), "fidelity.friction_directions", "an even integer ≥ 4", nd)?;
+        let m = self.contact_margin_mm;
+        check(m.is_finite() && m >= 0.0, "fidelity.contact_margin_mm", "a finite number ≥ 0", m)?;
+        let b = self.baumgarte;
+        check(b.is_finite() && (0.0..=1.0).contains(&b), "fidelity.baumgarte", "a number in [0, 1]", b)?;
+        positive(self.touching_tolerance, "fidelity.touching_tolerance")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn documented_defaults() {
+        let s = SolverParams::default();
+        assert_eq!(
+            (s.tolerance, s.method, s.max_newton_iterations, s.pgs_warmup, s.time_limit_s),
+            (1e-5, Method::Auto, 100, 200, None)
+        );
+        let f = Fidelity::default();
+        assert_eq!(
+            (f.substeps, f.friction_directions, f.contact_margin_mm, f.baumgarte, f.touching_tolerance),
+            (8, 4, 0.1, 0.2, 0.05)
+        );
+        let r = Reductions::default();
+        assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);
+    }
+
+    #[test]
+    fn solver_options_follow_the_parameters() {
+        let s = SolverParams { tolerance: 1e-8, pgs_warmup: 0, time_limit_s: Some(2.0), ..SolverParams::default() };
+        let o = s.options();
+        assert_eq!((o.tol, o.pgs_warmup, o.time_limit, o.newton.max_iter), (1e-8, 0, Some(2.0), 100));
+    }
+}
