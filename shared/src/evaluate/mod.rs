@@ -1,0 +1,6 @@
+//! The end of a case (MODEL.md §8): which fibres touch, the assemblies, the carded tuftlet and
+//! its weight percentage W.
+
+pub mod assemblies;
+
+pub use assemblies::{largest_assembly, touching_pairs, UnionFind};
