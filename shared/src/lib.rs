@@ -3,6 +3,7 @@
 //! call into this crate.
 
 pub mod config;
+pub mod contact;
 pub mod evaluate;
 pub mod geometry;
 pub mod lcp;
