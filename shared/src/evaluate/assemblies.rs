@@ -3,6 +3,7 @@
 
 use nalgebra::Vector3;
 
+use crate::contact::{candidate_pairs, Segment};
 use crate::geometry::capsule_gap;
 
 /// Disjoint sets with path halving and union by size.
@@ -52,34 +53,39 @@ impl UnionFind {
     }
 }
 
-/// Pairs of fibres (i < j) that touch: some pair of their segments has capsule gap ≤ `tolerance`
-/// (mm). Fibres are chains of points; `radius` is the fibre radius. Fibre bounding boxes prune the
-/// segment pairs.
+/// Pairs of fibres (i < j), sorted, that touch: some pair of their segments has capsule gap ≤
+/// `tolerance` (mm). Fibres are chains of points; `radius` is the fibre radius. Candidate segment
+/// pairs come from the contact broad phase.
 pub fn touching_pairs(fibres: &[Vec<Vector3<f64>>], radius: f64, tolerance: f64) -> Vec<(usize, usize)> {
-    let pad = radius + 0.5 * tolerance.max(0.0);
-    let boxes: Vec<(Vector3<f64>, Vector3<f64>)> = fibres
+    let segments: Vec<Segment> = fibres
         .iter()
-        .map(|f| {
-            let lo = f.iter().fold(Vector3::repeat(f64::INFINITY), |a, p| a.inf(p));
-            let hi = f.iter().fold(Vector3::repeat(f64::NEG_INFINITY), |a, p| a.sup(p));
-            (lo.add_scalar(-pad), hi.add_scalar(pad))
+        .enumerate()
+        .flat_map(|(f, chain)| {
+            chain.windows(2).enumerate().map(move |(k, w)| Segment {
+                fibre: f as u32,
+                index: k as u32,
+                a: w[0],
+                b: w[1],
+            })
         })
         .collect();
-    let mut pairs = Vec::new();
-    for i in 0..fibres.len() {
-        for j in i + 1..fibres.len() {
-            let (a, b) = (&boxes[i], &boxes[j]);
-            let overlap = (0..3).all(|k| a.0[k] <= b.1[k] && b.0[k] <= a.1[k]);
-            if overlap && fibres_touch(&fibres[i], &fibres[j], radius, tolerance) {
-                pairs.push((i, j));
-            }
-        }
-    }
+    // Boxes padded so that two capsules with gap ≤ tolerance always have overlapping boxes.
+    let pad = radius + 0.5 * tolerance.max(0.0);
+    let mut pairs: Vec<(usize, usize)> = candidate_pairs(&segments, pad, 1.0)
+        .into_iter()
+        .filter_map(|(i, j)| {
+            let (a, b) = (&segments[i], &segments[j]);
+            let other_fibre = a.fibre != b.fibre;
+            let touch = other_fibre && capsule_gap(a.a, a.b, b.a, b.b, radius, radius).1 <= tolerance;
+            touch.then(|| {
+                let (fa, fb) = (a.fibre as usize, b.fibre as usize);
+                (fa.min(fb), fa.max(fb))
+            })
+        })
+        .collect();
+    pairs.sort_unstable();
+    pairs.dedup();
     pairs
-}
-
-fn fibres_touch(a: &[Vector3<f64>], b: &[Vector3<f64>], radius: f64, tolerance: f64) -> bool {
-    a.windows(2).any(|sa| b.windows(2).any(|sb| capsule_gap(sa[0], sa[1], sb[0], sb[1], radius, radius).1 <= tolerance))
 }
 
 /// The fibres of the largest assembly (ties: the one containing the lowest fibre index), sorted.
@@ -115,6 +121,38 @@ mod tests {
         assert_eq!(largest_assembly(4, &[(2, 3), (0, 1)]), vec![0, 1]);
         assert_eq!(largest_assembly(3, &[]), vec![0]);
         assert!(largest_assembly(0, &[]).is_empty());
+    }
+
+    /// The broad-phase path finds exactly the pairs an all-pairs search finds.
+    #[test]
+    fn touching_pairs_equal_an_all_pairs_search() {
+        let mut r = crate::rng::Rng::new(12);
+        let fibres: Vec<Vec<Vector3<f64>>> = (0..80)
+            .map(|_| {
+                let mut at = Vector3::new(r.range(0.0, 2.0), r.range(0.0, 0.3), r.range(0.0, 0.1));
+                let mut chain = vec![at];
+                for _ in 0..3 {
+                    let u = r.unit_vector();
+                    at += Vector3::new(u[0], u[1], u[2]);
+                    chain.push(at);
+                }
+                chain
+            })
+            .collect();
+        let (radius, tol) = (0.006, 0.02);
+        let mut expect = Vec::new();
+        for i in 0..fibres.len() {
+            for j in i + 1..fibres.len() {
+                let touch = fibres[i].windows(2).any(|a| {
+                    fibres[j].windows(2).any(|b| capsule_gap(a[0], a[1], b[0], b[1], radius, radius).1 <= tol)
+                });
+                if touch {
+                    expect.push((i, j));
+                }
+            }
+        }
+        assert!(expect.len() > 5, "{}", expect.len());
+        assert_eq!(touching_pairs(&fibres, radius, tol), expect);
     }
 
     #[test]
