@@ -9,3 +9,4 @@ pub mod geometry;
 pub mod lcp;
 pub mod model;
 pub mod rng;
+pub mod tuft;

@@ -1,0 +1,128 @@
+//! Random placement: start points uniform in the box, first direction von Mises–Fisher around ±x,
+//! each next segment bent by |N(0, σ)| about a random perpendicular axis (crimp); a fibre that
+//! overlaps one already placed is drawn again. Fibres may leave the box (MODEL.md §10's measured
+//! variant: confining 3 mm fibres to a 0.35 mm-thick box would reject almost every draw); the
+//! compaction stage then makes the tuft.
+
+use nalgebra::{Unit, UnitQuaternion, Vector3};
+
+use super::{compact, CompactParams, Tuft, TuftError};
+use crate::config::TuftParams;
+use crate::geometry::capsule_gap;
+use crate::rng::Rng;
+
+/// Attempts at placing one fibre before giving up.
+const ATTEMPTS: usize = 1000;
+
+/// The seed of tuft `index` from the base seed: stable, distinct per index.
+pub fn tuft_seed(base: u64, index: u32) -> u64 {
+    let mut r = Rng::new(base ^ (u64::from(index) + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+    r.next_u64()
+}
+
+/// A unit vector from the von Mises–Fisher distribution on S² around `mu` with concentration κ
+/// (Wood 1994, exact for 3-D).
+fn von_mises_fisher(rng: &mut Rng, mu: Vector3<f64>, kappa: f64) -> Vector3<f64> {
+    let w = if kappa < 1e-9 {
+        rng.range(-1.0, 1.0)
+    } else {
+        let u = rng.uniform();
+        1.0 + (u + (1.0 - u) * (-2.0 * kappa).exp()).ln() / kappa
+    };
+    let w = w.clamp(-1.0, 1.0);
+    let (e1, e2) = perpendiculars(mu);
+    let phi = rng.range(0.0, std::f64::consts::TAU);
+    (w * mu + (1.0 - w * w).sqrt() * (phi.cos() * e1 + phi.sin() * e2)).normalize()
+}
+
+/// Two unit vectors perpendicular to `v` and to each other.
+fn perpendiculars(v: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let a = if v.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let e1 = v.cross(&a).normalize();
+    (e1, v.cross(&e1).normalize())
+}
+
+fn draw_fibre(rng: &mut Rng, p: &TuftParams) -> Vec<Vector3<f64>> {
+    let b = p.box_mm;
+    let mut at = Vector3::new(rng.range(0.0, b[0]), rng.range(0.0, b[1]), rng.range(0.0, b[2]));
+    let sign = if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
+    let mut dir = von_mises_fisher(rng, sign * Vector3::x(), p.kappa);
+    let mut points = Vec::with_capacity(p.segments as usize + 1);
+    points.push(at);
+    for s in 0..p.segments {
+        if s > 0 {
+            let (e1, e2) = perpendiculars(dir);
+            let phi = rng.range(0.0, std::f64::consts::TAU);
+            let axis = Unit::new_normalize(phi.cos() * e1 + phi.sin() * e2);
+            let angle = (rng.normal() * p.bend_sd_deg.to_radians()).abs();
+            dir = (UnitQuaternion::from_axis_angle(&axis, angle) * dir).normalize();
+        }
+        at += p.segment_length_mm * dir;
+        points.push(at);
+    }
+    points
+}
+
+fn overlaps(fibre: &[Vector3<f64>], placed: &[Vec<Vector3<f64>>], radius: f64) -> bool {
+    placed.iter().any(|other| {
+        fibre.windows(2).any(|a| other.windows(2).any(|b| capsule_gap(a[0], a[1], b[0], b[1], radius, radius).1 < 0.0))
+    })
+}
+
+/// Generates tuft `index` (0-based) of the parameter set: placement, then compaction until the
+/// tuft is one touching assembly. `radius` is the fibre radius and `touching` the touching
+/// tolerance (mm, MODEL.md §8). Bit-for-bit reproducible.
+pub fn generate(p: &TuftParams, index: u32, radius: f64, touching: f64) -> Result<Tuft, TuftError> {
+    let seed = tuft_seed(p.seed, index);
+    let mut rng = Rng::new(seed);
+    let mut fibres: Vec<Vec<Vector3<f64>>> = Vec::with_capacity(p.fibres as usize);
+    for f in 0..p.fibres as usize {
+        let fibre = (0..ATTEMPTS)
+            .map(|_| draw_fibre(&mut rng, p))
+            .find(|fib| !overlaps(fib, &fibres, radius))
+            .ok_or(TuftError::Placement { seed, fibre: f, attempts: ATTEMPTS })?;
+        fibres.push(fibre);
+    }
+    let params = CompactParams { radius, touching, ..CompactParams::default() };
+    let compaction = compact(&mut fibres, &params);
+    if compaction.assemblies != 1 || compaction.isolated > 0 {
+        return Err(TuftError::NotConnected {
+            seed,
+            assemblies: compaction.assemblies,
+            isolated: compaction.isolated,
+            iterations: compaction.iterations,
+        });
+    }
+    Ok(Tuft { fibres, radius, seed, compaction })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn von_mises_fisher_concentrates_around_its_mean() {
+        let mut r = Rng::new(3);
+        let mean_cos =
+            |k: f64, r: &mut Rng| (0..4000).map(|_| von_mises_fisher(r, Vector3::x(), k).x).sum::<f64>() / 4000.0;
+        // E[cos θ] = coth κ − 1/κ: 0.672 at κ = 3, 0.9 at κ = 10; sd of the mean ≈ 0.005.
+        assert!((mean_cos(3.0, &mut r) - 0.672).abs() < 0.02);
+        assert!((mean_cos(10.0, &mut r) - 0.9).abs() < 0.02);
+        assert!(mean_cos(0.0, &mut r).abs() < 0.05);
+    }
+
+    #[test]
+    fn fibres_are_chains_of_the_right_length() {
+        let p = TuftParams::default();
+        let mut r = Rng::new(9);
+        for _ in 0..50 {
+            let f = draw_fibre(&mut r, &p);
+            assert_eq!(f.len(), 4);
+            for w in f.windows(2) {
+                assert!(((w[1] - w[0]).norm() - 1.0).abs() < 1e-12);
+            }
+        }
+        assert_ne!(tuft_seed(1, 0), tuft_seed(1, 1));
+        assert_eq!(tuft_seed(1, 3), tuft_seed(1, 3));
+    }
+}
