@@ -76,6 +76,22 @@ pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize,
     pairs
 }
 
+/// The segments of fibre chains (fibre f's segment k joins points k and k + 1 of chain f).
+pub fn segments_of(fibres: &[Vec<Vector3<f64>>]) -> Vec<Segment> {
+    fibres
+        .iter()
+        .enumerate()
+        .flat_map(|(f, chain)| {
+            chain.windows(2).enumerate().map(move |(k, w)| Segment {
+                fibre: f as u32,
+                index: k as u32,
+                a: w[0],
+                b: w[1],
+            })
+        })
+        .collect()
+}
+
 fn adjacent(a: &Segment, b: &Segment) -> bool {
     a.fibre == b.fibre && a.index.abs_diff(b.index) <= 1
 }

@@ -3,4 +3,4 @@
 
 pub mod broad_phase;
 
-pub use broad_phase::{candidate_pairs, Segment};
+pub use broad_phase::{candidate_pairs, segments_of, Segment};

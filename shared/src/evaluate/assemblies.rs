@@ -3,7 +3,7 @@
 
 use nalgebra::Vector3;
 
-use crate::contact::{candidate_pairs, Segment};
+use crate::contact::{candidate_pairs, segments_of};
 use crate::geometry::capsule_gap;
 
 /// Disjoint sets with path halving and union by size.
@@ -57,18 +57,7 @@ impl UnionFind {
 /// `tolerance` (mm). Fibres are chains of points; `radius` is the fibre radius. Candidate segment
 /// pairs come from the contact broad phase.
 pub fn touching_pairs(fibres: &[Vec<Vector3<f64>>], radius: f64, tolerance: f64) -> Vec<(usize, usize)> {
-    let segments: Vec<Segment> = fibres
-        .iter()
-        .enumerate()
-        .flat_map(|(f, chain)| {
-            chain.windows(2).enumerate().map(move |(k, w)| Segment {
-                fibre: f as u32,
-                index: k as u32,
-                a: w[0],
-                b: w[1],
-            })
-        })
-        .collect();
+    let segments = segments_of(fibres);
     // Boxes padded so that two capsules with gap ≤ tolerance always have overlapping boxes.
     let pad = radius + 0.5 * tolerance.max(0.0);
     let mut pairs: Vec<(usize, usize)> = candidate_pairs(&segments, pad, 1.0)

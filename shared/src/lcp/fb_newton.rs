@@ -253,7 +253,11 @@ impl FbNewton {
             }
             if any_degenerate {
                 // (M + shift I) e into `grad` (used as scratch here).
-                Self::eval_w(lcp, shift, vec_zero_view(&mut self.d), &self.tmp, &mut self.grad);
+                self.grad.fill(0.0);
+                lcp.m.mul_acc(&self.tmp, &mut self.grad);
+                for (g, &e) in self.grad.iter_mut().zip(&self.tmp) {
+                    *g += shift * e;
+                }
                 for i in 0..n {
                     if self.tmp[i] == 1.0 {
                         let (ga, gb) = fb_gradient(1.0, self.grad[i]);
@@ -368,12 +372,6 @@ impl FbNewton {
         }
         None
     }
-}
-
-/// Zeroes a scratch vector and returns it as the zero offset for `eval_w`.
-fn vec_zero_view(v: &mut [Real]) -> &[Real] {
-    v.fill(0.0);
-    v
 }
 
 fn dot(a: &[Real], b: &[Real]) -> Real {

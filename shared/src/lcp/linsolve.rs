@@ -116,13 +116,7 @@ impl LinSolver {
         }
         // Residual of H x = r in O(nnz), small beside the factorisation: mx = M x.
         self.mx.fill(0.0);
-        m.for_each_col(|j, rows, vals| {
-            let xj = rhs[j];
-            match rows {
-                None => self.mx.iter_mut().zip(vals).for_each(|(o, &v)| *o += v * xj),
-                Some(rows) => rows.iter().zip(vals).for_each(|(&i, &v)| self.mx[i] += v * xj),
-            }
-        });
+        m.mul_acc(rhs, &mut self.mx);
         let (mut worst, mut scale) = (0.0 as Real, 0.0 as Real);
         for i in 0..rhs.len() {
             let hx = a[i] * rhs[i] + b[i] * (self.mx[i] + shift * rhs[i]);

@@ -229,6 +229,11 @@ impl Matrix {
     /// `out = M x + c` (c may be omitted with zeros).
     pub fn mul_add(&self, x: &[Real], c: &[Real], out: &mut [Real]) {
         out.copy_from_slice(c);
+        self.mul_acc(x, out);
+    }
+
+    /// `out += M x`.
+    pub fn mul_acc(&self, x: &[Real], out: &mut [Real]) {
         self.for_each_col(|j, rows, vals| {
             let xj = x[j];
             if xj != 0.0 {

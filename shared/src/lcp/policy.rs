@@ -241,7 +241,7 @@ impl Run<'_> {
         // Inexact proximal point on M + εI, warm-started from the best point so far: each
         // subproblem is solved only to a tenth of the current error (never below tol / 10).
         let t = Instant::now();
-        let mut anchor = self.best.as_ref().map_or_else(|| z0.to_vec(), |b| b.2.clone());
+        let mut anchor = self.best_z();
         let mut outer_error = lcp.error(&anchor);
         let mut eps = 1e-2 * lcp.m.max_abs().max(Real::MIN_POSITIVE);
         let mut iterations = 0;

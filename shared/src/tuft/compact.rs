@@ -7,7 +7,7 @@
 
 use nalgebra::Vector3;
 
-use crate::contact::{candidate_pairs, Segment};
+use crate::contact::{candidate_pairs, segments_of};
 use crate::evaluate::{touching_pairs, UnionFind};
 use crate::geometry::{capsule_gap, contact_normal};
 
@@ -130,23 +130,13 @@ fn centroid(points: &[Vector3<f64>]) -> Vector3<f64> {
     points.iter().sum::<Vector3<f64>>() / points.len().max(1) as f64
 }
 
-fn segments(fibres: &[Vec<Vector3<f64>>]) -> Vec<Segment> {
-    fibres
-        .iter()
-        .enumerate()
-        .flat_map(|(f, c)| {
-            c.windows(2).enumerate().map(move |(k, w)| Segment { fibre: f as u32, index: k as u32, a: w[0], b: w[1] })
-        })
-        .collect()
-}
-
 /// Gauss–Seidel passes over the broad phase's candidate pairs of different fibres: an overlapping
 /// pair moves its two fibres apart at once, by half the overlap each along the contact normal.
 fn resolve_overlaps(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) {
     let slop = 1e-3 * p.radius;
     for _ in 0..p.resolve_passes {
         // Candidates from the positions at the start of the pass, padded by a step's motion.
-        let segs = segments(fibres);
+        let segs = segments_of(fibres);
         let cands = candidate_pairs(&segs, p.radius + p.radius, 1.0);
         let mut any = false;
         for (i, j) in cands {
@@ -172,7 +162,7 @@ fn resolve_overlaps(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) {
 }
 
 fn max_penetration(fibres: &[Vec<Vector3<f64>>], radius: f64) -> f64 {
-    let segs = segments(fibres);
+    let segs = segments_of(fibres);
     candidate_pairs(&segs, radius, 1.0)
         .into_iter()
         .filter(|&(i, j)| segs[i].fibre != segs[j].fibre)
