@@ -25,6 +25,49 @@ enum Command {
         #[command(subcommand)]
         command: LcpCommand,
     },
+    /// Check MODEL.md §9's trends (W falls with speed, rises with gauge) over all layers of a few
+    /// tufts; exits 1 when a trend does not hold.
+    Trends {
+        /// Tufts (0..N).
+        #[arg(long, default_value_t = 2)]
+        tufts: u32,
+        /// Layers (1..=N).
+        #[arg(long, default_value_t = 50)]
+        layers: u32,
+        /// Threads.
+        #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
+        threads: usize,
+        /// A configuration file (TOML); the defaults otherwise.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Run one case (parameter point, tuft, layer) in-process and print its result.
+    Case {
+        /// Taker-in speed, rpm (overrides the configuration's machine.taker_in_speed_rpm).
+        #[arg(long)]
+        speed: Option<f64>,
+        /// Gauge, thou (overrides machine.gauge_thou).
+        #[arg(long)]
+        gauge: Option<f64>,
+        /// Tuft index τ (0-based, below tuft.tufts).
+        #[arg(long, default_value_t = 0)]
+        tuft: u32,
+        /// Layer k (1 = next to the feed plate, machine.layers = the surface).
+        #[arg(long)]
+        layer: u32,
+        /// A configuration file (TOML); the defaults otherwise.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Print one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+        /// Write the tuft at each tooth step to this SVG file.
+        #[arg(long)]
+        snapshot: Option<PathBuf>,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -112,6 +155,13 @@ impl From<MethodArg> for Method {
 /// Runs the command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Trends { tufts, layers, threads, config, json } => {
+            crate::trends_cmd::run(config.as_deref(), tufts, layers, threads, json)
+        }
+        Command::Case { speed, gauge, tuft, layer, config, json, snapshot } => {
+            let plan = crate::case_cmd::plan(config.as_deref(), speed, gauge, tuft, layer, json, snapshot)?;
+            crate::case_cmd::run(&plan)
+        }
         Command::Lcp { command } => match command {
             LcpCommand::Solve { problem, q, method, tol, json } => {
                 crate::lcp_cmd::solve(&problem, q.as_deref(), method.into(), tol, json)

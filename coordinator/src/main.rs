@@ -3,8 +3,11 @@
 
 use clap::Parser;
 
+mod case_cmd;
 mod cli;
 mod lcp_cmd;
+mod snapshot;
+mod trends_cmd;
 
 fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();

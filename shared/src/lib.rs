@@ -9,4 +9,5 @@ pub mod geometry;
 pub mod lcp;
 pub mod model;
 pub mod rng;
+pub mod sim;
 pub mod tuft;

@@ -76,6 +76,50 @@ pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize,
     pairs
 }
 
+/// The candidate pairs of [`candidate_pairs`] that involve at least one segment with
+/// `active[i]` true: the same pairs, sorted, found by querying the grid with the active
+/// segments only (a scene where few fibres move pays for those few).
+pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell: f64) -> Vec<(usize, usize)> {
+    let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
+    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for (i, b) in boxes.iter().enumerate() {
+        let (lo, hi) = (cell_of(&b.lo, cell), cell_of(&b.hi, cell));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    grid.entry([x, y, z]).or_default().push(i);
+                }
+            }
+        }
+    }
+    let mut pairs = Vec::new();
+    for (i, bi) in boxes.iter().enumerate().filter(|&(i, _)| active[i]) {
+        let (lo, hi) = (cell_of(&bi.lo, cell), cell_of(&bi.hi, cell));
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    let Some(members) = grid.get(&[x, y, z]) else { continue };
+                    for &j in members {
+                        // A pair of two active segments is found from both; keep it from the lower.
+                        if j == i || (active[j] && j < i) {
+                            continue;
+                        }
+                        let bj = &boxes[j];
+                        if !bi.overlaps(bj) || adjacent(&segments[i], &segments[j]) {
+                            continue;
+                        }
+                        if cell_of(&bi.lo.sup(&bj.lo), cell) == [x, y, z] {
+                            pairs.push((i.min(j), i.max(j)));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    pairs.sort_unstable();
+    pairs
+}
+
 /// The segments of fibre chains (fibre f's segment k joins points k and k + 1 of chain f).
 pub fn segments_of(fibres: &[Vec<Vector3<f64>>]) -> Vec<Segment> {
     fibres
@@ -139,6 +183,22 @@ mod tests {
             assert!(!expect.is_empty());
             for cell in [0.1, 0.5, 1.0, 3.0, 100.0] {
                 assert_eq!(candidate_pairs(&scene, 0.016, cell), expect, "seed {seed}, cell {cell}");
+            }
+        }
+    }
+
+    /// Querying with a subset gives exactly the full set's pairs that touch the subset.
+    #[test]
+    fn subset_query_equals_filtered_full_set() {
+        for seed in 0..5 {
+            let scene = random_scene(seed, 60);
+            let mut r = Rng::new(seed + 100);
+            let active: Vec<bool> = scene.iter().map(|_| r.uniform() < 0.2).collect();
+            let all = candidate_pairs(&scene, 0.05, 1.0);
+            let expect: Vec<_> = all.into_iter().filter(|&(i, j)| active[i] || active[j]).collect();
+            assert!(!expect.is_empty());
+            for cell in [0.3, 1.0, 5.0] {
+                assert_eq!(candidate_pairs_of(&scene, &active, 0.05, cell), expect, "seed {seed}, cell {cell}");
             }
         }
     }

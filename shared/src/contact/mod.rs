@@ -3,4 +3,4 @@
 
 pub mod broad_phase;
 
-pub use broad_phase::{candidate_pairs, segments_of, Segment};
+pub use broad_phase::{candidate_pairs, candidate_pairs_of, segments_of, Segment};

@@ -83,6 +83,24 @@ pub struct CscMatrix {
     values: Vec<Real>,
 }
 
+/// A stable counting sort of `items` by `key` in 0..buckets.
+fn counting_sort<T: Copy>(items: &[T], buckets: usize, key: impl Fn(&T) -> usize) -> Vec<T> {
+    let mut start = vec![0usize; buckets + 1];
+    for t in items {
+        start[key(t) + 1] += 1;
+    }
+    for b in 0..buckets {
+        start[b + 1] += start[b];
+    }
+    let mut out: Vec<Option<T>> = vec![None; items.len()];
+    for t in items {
+        let k = key(t);
+        out[start[k]] = Some(*t);
+        start[k] += 1;
+    }
+    out.into_iter().flatten().collect()
+}
+
 impl CscMatrix {
     /// Builds from (row, col, value) triplets; duplicates are summed, explicit zeros kept
     /// (they are part of the pattern). `None` if an index is out of range.
@@ -90,8 +108,10 @@ impl CscMatrix {
         if triplets.iter().any(|&(i, j, _)| i >= nrows || j >= ncols) {
             return None;
         }
-        let mut sorted: Vec<(usize, usize, Real)> = triplets.to_vec();
-        sorted.sort_by_key(|&(i, j, _)| (j, i));
+        // Two stable counting sorts (by row, then by column): O(nnz + n), and duplicates are summed
+        // in their input order, so the result is deterministic.
+        let by_row = counting_sort(triplets, nrows, |t| t.0);
+        let sorted = counting_sort(&by_row, ncols, |t| t.1);
         let mut col_ptr = vec![0usize; ncols + 1];
         let mut row_idx = Vec::with_capacity(sorted.len());
         let mut values: Vec<Real> = Vec::with_capacity(sorted.len());

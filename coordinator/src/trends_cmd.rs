@@ -1,0 +1,142 @@
+//! `tuftsweep trends`: MODEL.md §9's two trends over all layers of a few tufts, in-process.
+//!
+//! Mean W at 900 rpm must be below mean W at 500 rpm (8 thou), and mean W at 16 thou above mean
+//! W at 8 thou (700 rpm). Exit status 1 when a trend does not hold: that is a finding about the
+//! model to investigate and report, not to tune away.
+
+use std::io::Write;
+use std::path::Path;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+
+use shared::config::CaseConfig;
+use shared::sim::{run_case, CaseResult};
+use shared::tuft::Tuft;
+
+use crate::case_cmd::make_tuft;
+use crate::cli::BadInput;
+
+/// The four points the trends compare: (rpm, thou).
+pub const POINTS: [(f64, f64); 4] = [(500.0, 8.0), (900.0, 8.0), (700.0, 8.0), (700.0, 16.0)];
+
+/// One point's outcome.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PointMean {
+    /// Taker-in speed, rpm.
+    pub speed_rpm: f64,
+    /// Gauge, thou.
+    pub gauge_thou: f64,
+    /// Cases.
+    pub cases: usize,
+    /// Cases that needed dynamics.
+    pub carded_cases: usize,
+    /// Mean W, %.
+    pub mean_w: f64,
+    /// Standard error of the mean, %.
+    pub se_w: f64,
+    /// Mean seconds per carded case.
+    pub seconds_per_carded_case: f64,
+    /// Worst invariants over the point.
+    pub max_penetration: f64,
+    /// Largest joint separation, fraction of l.
+    pub max_joint_separation: f64,
+    /// Solves that did not converge.
+    pub not_converged: u64,
+}
+
+/// Runs every (point, tuft, layer) case on `threads` threads; results in point, tuft, layer order.
+pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize) -> Vec<(usize, CaseResult)> {
+    let jobs: Vec<(usize, usize, u32)> = (0..POINTS.len())
+        .flat_map(|p| (0..tufts.len()).flat_map(move |t| (1..=layers).map(move |k| (p, t, k))))
+        .collect();
+    let next = AtomicUsize::new(0);
+    let out: Mutex<Vec<Option<(usize, CaseResult)>>> = Mutex::new(vec![None; jobs.len()]);
+    std::thread::scope(|s| {
+        for _ in 0..threads.max(1) {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(p, t, k)) = jobs.get(i) else { break };
+                let mut cfg = base.clone();
+                (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = POINTS[p];
+                let r = run_case(&cfg, &tufts[t], k, false);
+                if let Ok(mut o) = out.lock() {
+                    o[i] = Some((p, r));
+                }
+            });
+        }
+    });
+    out.into_inner().unwrap_or_default().into_iter().flatten().collect()
+}
+
+fn summarise(results: &[(usize, CaseResult)]) -> Vec<PointMean> {
+    (0..POINTS.len())
+        .map(|p| {
+            let rs: Vec<&CaseResult> = results.iter().filter(|(q, _)| *q == p).map(|(_, r)| r).collect();
+            let n = rs.len().max(1) as f64;
+            let mean = rs.iter().map(|r| r.w_percent).sum::<f64>() / n;
+            let var = rs.iter().map(|r| (r.w_percent - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            let carded: Vec<&&CaseResult> = rs.iter().filter(|r| r.carded).collect();
+            PointMean {
+                speed_rpm: POINTS[p].0,
+                gauge_thou: POINTS[p].1,
+                cases: rs.len(),
+                carded_cases: carded.len(),
+                mean_w: mean,
+                se_w: (var / n).sqrt(),
+                seconds_per_carded_case: carded.iter().map(|r| r.seconds).sum::<f64>() / carded.len().max(1) as f64,
+                max_penetration: rs.iter().map(|r| r.invariants.penetration).fold(0.0, f64::max),
+                max_joint_separation: rs.iter().map(|r| r.invariants.joint_separation).fold(0.0, f64::max),
+                not_converged: rs.iter().map(|r| r.solver.not_converged).sum(),
+            }
+        })
+        .collect()
+}
+
+/// `tuftsweep trends`.
+pub fn run(config: Option<&Path>, tufts: u32, layers: u32, threads: usize, json: bool) -> anyhow::Result<()> {
+    let cfg = match config {
+        Some(p) => CaseConfig::load(p).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?,
+        None => CaseConfig::default(),
+    };
+    if tufts == 0 || tufts > cfg.tuft.tufts || layers == 0 || layers > cfg.machine.layers {
+        return Err(anyhow::Error::new(BadInput).context(format!(
+            "--tufts must be 1..={} and --layers 1..={}, found {tufts} and {layers}",
+            cfg.tuft.tufts, cfg.machine.layers
+        )));
+    }
+    let start = std::time::Instant::now();
+    let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i)).collect::<anyhow::Result<_>>()?;
+    let results = run_cases(&cfg, &made, layers, threads);
+    let means = summarise(&results);
+    let (speed_ok, gauge_ok) = (means[1].mean_w < means[0].mean_w, means[3].mean_w > means[2].mean_w);
+    let mut out = std::io::stdout().lock();
+    if json {
+        let v = serde_json::json!({ "points": means, "speed_trend": speed_ok, "gauge_trend": gauge_ok,
+            "tufts": tufts, "layers": layers, "seconds": start.elapsed().as_secs_f64() });
+        writeln!(out, "{v}")?;
+    } else {
+        writeln!(out, "speed_rpm gauge_thou cases carded  mean_w   se_w  s/carded  max_pen  not_conv")?;
+        for m in &means {
+            writeln!(
+                out,
+                "{:>9} {:>10} {:>5} {:>6} {:>7.2} {:>6.2} {:>9.3} {:>8.3} {:>9}",
+                m.speed_rpm,
+                m.gauge_thou,
+                m.cases,
+                m.carded_cases,
+                m.mean_w,
+                m.se_w,
+                m.seconds_per_carded_case,
+                m.max_penetration,
+                m.not_converged
+            )?;
+        }
+        writeln!(out, "speed trend (W at 900 < W at 500 rpm): {}", if speed_ok { "holds" } else { "DOES NOT HOLD" })?;
+        writeln!(out, "gauge trend (W at 16 > W at 8 thou):   {}", if gauge_ok { "holds" } else { "DOES NOT HOLD" })?;
+        writeln!(out, "{} cases in {:.1} s", results.len(), start.elapsed().as_secs_f64())?;
+    }
+    if !(speed_ok && gauge_ok) {
+        anyhow::bail!("a trend of MODEL.md §9 does not hold over {tufts} tufts × {layers} layers (see the table)");
+    }
+    Ok(())
+}

@@ -1,0 +1,232 @@
+//! One case end to end (MODEL.md §3, §8): a parameter point, a virtual tuft and a layer → the
+//! carded tuftlet's weight percentage W.
+//!
+//! Placement [R]: the tuft is translated so that its largest x is x₀ = L_x and it is centred in
+//! y. Cases that need no dynamics — the layer is below the gauge [P], or L_c ≤ 0 — are answered
+//! from the tuft as generated, and the result says why. Otherwise n tooth steps of N_sub
+//! sub-steps run (earlier end once no fibre is in the nip [P]), then the assemblies are found.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use super::chain::SegmentInertia;
+use super::roles::Role;
+use super::scene::{Scene, SceneParams};
+use super::stats::{Invariants, SolverStats, StageTimes};
+use super::teeth::Teeth;
+use crate::config::CaseConfig;
+use crate::evaluate::{largest_assembly, touching_pairs};
+use crate::model::{FibreProps, Layer, TakerIn};
+use crate::tuft::Tuft;
+
+/// Why a case ended as it did.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Reason {
+    /// The layer is below the gauge: the teeth cannot reach it; no dynamics.
+    BelowGauge,
+    /// L_c ≤ 0: the tuft does not reach the teeth; no dynamics.
+    NoCardingLength,
+    /// All n tooth columns acted.
+    AllColumns,
+    /// No fibre was left in the nip before the last column.
+    NoFibreGripped,
+}
+
+/// One frame for a snapshot: the fibres (x–y joint points) and their roles, and the teeth.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Frame {
+    /// Tooth steps done.
+    pub tooth_step: u32,
+    /// Time, ms.
+    pub time_ms: f64,
+    /// Per fibre, its joint points in the x–y plane, mm.
+    pub fibres: Vec<Vec<[f64; 2]>>,
+    /// Per fibre, its role (`held`, `gripped`, `carded`, `free`).
+    pub roles: Vec<&'static str>,
+    /// The teeth in the x–y plane, mm.
+    pub teeth: Vec<[f64; 2]>,
+}
+
+/// The result of a case.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CaseResult {
+    /// Weight percentage of the carded tuftlet (the largest assembly), %.
+    pub w_percent: f64,
+    /// False when no dynamics was needed.
+    pub carded: bool,
+    /// Why the case ended.
+    pub reason: Reason,
+    /// L, the tuft's x-extent, mm.
+    pub tuft_length_mm: f64,
+    /// L_x, mm (when above the gauge).
+    pub gripping_distance_mm: Option<f64>,
+    /// Tooth columns n of the case (0 without dynamics).
+    pub tooth_columns: u32,
+    /// Steps run (sub-steps, and the parts of those split because the scene moved fast).
+    pub substeps: u32,
+    /// Fibres outside the largest assembly at the end.
+    pub fibres_withdrawn: u32,
+    /// Fibres hooked by a tooth.
+    pub fibres_carded: u32,
+    /// The solver over the case.
+    pub solver: SolverStats,
+    /// The invariants over the case.
+    pub invariants: Invariants,
+    /// Seconds per stage.
+    pub stages: StageTimes,
+    /// Wall time of the case (tuft generation excluded), seconds.
+    pub seconds: f64,
+    /// Frames, when asked for.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub frames: Vec<Frame>,
+}
+
+/// The scene parameters a configuration means at a parameter point.
+pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneParams {
+    let f = &cfg.fidelity;
+    let r = &f.reductions;
+    let tooth_step = t.tooth_step;
+    SceneParams {
+        inertia: SegmentInertia {
+            mass: props.segment_mass,
+            inertia_perp: props.inertia_perp,
+            length: props.segment_length,
+        },
+        radius: props.radius(),
+        mu: props.friction,
+        h: tooth_step / f64::from(f.substeps),
+        directions: f.friction_directions as usize,
+        margin: f.contact_margin_mm,
+        baumgarte: f.baumgarte,
+        allowed_overlap: 0.01 * props.diameter,
+        contact_correction: 0.8,
+        feed_speed: t.column_advance / tooth_step,
+        solver: cfg.solver.options(),
+        split_islands: r.split_islands,
+        skip_static_islands: r.skip_static_islands,
+        max_rounds: 4,
+        max_rotation: 0.03,
+        max_splits: 32,
+        anchor_compliance: 0.01,
+    }
+}
+
+fn w_of(fibres: &[Vec<Vector3<f64>>], radius: f64, touching: f64) -> (f64, u32) {
+    let pairs = touching_pairs(fibres, radius, touching);
+    let big = largest_assembly(fibres.len(), &pairs).len();
+    (100.0 * big as f64 / fibres.len().max(1) as f64, (fibres.len() - big) as u32)
+}
+
+fn frame(scene: &Scene, step: u32) -> Frame {
+    Frame {
+        tooth_step: step,
+        time_ms: scene.time,
+        fibres: scene.chains().iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect()).collect(),
+        roles: scene.roles.iter().map(Role::name).collect(),
+        teeth: scene.teeth.positions(scene.time),
+    }
+}
+
+/// Runs layer `layer` (1-based) of `tuft` at the configuration's parameter point.
+pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) -> CaseResult {
+    let start = Instant::now();
+    let t = TakerIn::new(&cfg.machine);
+    let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
+    let touching = cfg.fidelity.touching_tolerance * props.diameter;
+    let length = tuft.length();
+    let no_dynamics = |reason, lx| {
+        let (w, withdrawn) = w_of(&tuft.fibres, tuft.radius, touching);
+        CaseResult {
+            w_percent: w,
+            carded: false,
+            reason,
+            tuft_length_mm: length,
+            gripping_distance_mm: lx,
+            tooth_columns: 0,
+            substeps: 0,
+            fibres_withdrawn: withdrawn,
+            fibres_carded: 0,
+            solver: SolverStats::default(),
+            invariants: Invariants::default(),
+            stages: StageTimes::default(),
+            seconds: start.elapsed().as_secs_f64(),
+            frames: Vec::new(),
+        }
+    };
+    let (lx, columns) = match t.layer(layer, length) {
+        Layer::BelowGauge if cfg.fidelity.reductions.skip_unreachable_layers => {
+            return no_dynamics(Reason::BelowGauge, None)
+        }
+        // With the reduction off, an unreachable layer runs with zero columns: nothing hooks it.
+        Layer::BelowGauge => (t.gripping_distance_at(t.gauge), 0),
+        Layer::NoCardingLength { gripping_distance } => {
+            return no_dynamics(Reason::NoCardingLength, Some(gripping_distance))
+        }
+        Layer::Carded { gripping_distance, columns, .. } => (gripping_distance, columns),
+    };
+    // Placement: max x = x₀ = L_x, centred in y.
+    let (max_x, y_lo, y_hi) =
+        tuft.fibres.iter().flatten().fold((f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY), |a, p| {
+            (a.0.max(p.x), a.1.min(p.y), a.2.max(p.y))
+        });
+    let shift = Vector3::new(lx - max_x, -0.5 * (y_lo + y_hi), 0.0);
+    let placed: Vec<Vec<Vector3<f64>>> = tuft.fibres.iter().map(|f| f.iter().map(|p| p + shift).collect()).collect();
+    let half = 0.5 * (y_hi - y_lo);
+    let m = &cfg.machine;
+    let capture = props.radius() + m.tip_radius_mm;
+    let teeth = Teeth::new(
+        lx,
+        t.tooth_speed,
+        t.tooth_step,
+        columns,
+        (-half, half),
+        m.tooth_spacing_mm,
+        m.column_offset_mm,
+        capture,
+    );
+    let mut scene = Scene::new(&placed, teeth, scene_params(cfg, &t, &props));
+    let mut frames = Vec::new();
+    if record_frames {
+        frames.push(frame(&scene, 0));
+    }
+    let substeps = cfg.fidelity.substeps;
+    let mut reason = Reason::AllColumns;
+    'steps: for j in 0..columns.max(1) {
+        for _ in 0..substeps {
+            scene.step();
+            if scene.invariants.non_finite {
+                break 'steps;
+            }
+        }
+        if record_frames {
+            frames.push(frame(&scene, j + 1));
+        }
+        if !scene.any_gripped() && j + 1 < columns {
+            reason = Reason::NoFibreGripped;
+            break;
+        }
+    }
+    let clock = Instant::now();
+    let (w, withdrawn) = w_of(&scene.chains(), tuft.radius, touching);
+    let mut stages = scene.times;
+    stages.evaluate = clock.elapsed().as_secs_f64();
+    CaseResult {
+        w_percent: w,
+        carded: true,
+        reason,
+        tuft_length_mm: length,
+        gripping_distance_mm: Some(lx),
+        tooth_columns: columns,
+        substeps: scene.steps,
+        fibres_withdrawn: withdrawn,
+        fibres_carded: scene.ever_carded.iter().filter(|&&c| c).count() as u32,
+        solver: scene.solver,
+        invariants: scene.invariants,
+        stages,
+        seconds: start.elapsed().as_secs_f64(),
+        frames,
+    }
+}

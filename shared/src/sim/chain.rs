@@ -1,0 +1,342 @@
+//! One fibre as a chain of rigid segments joined by spherical joints (MODEL.md §5–§7).
+//!
+//! A segment has 6 velocities `(v, ω)` about its centre. Its spin about its own axis is dropped
+//! as a degree of freedom [R, MODEL.md §10 allows it]: the rotational inverse inertia is
+//! `(I − a aᵀ) / I⊥`, so the axial inertia (I∥/I⊥ ≈ 2e-4, the term that made MuJoCo blow up)
+//! never enters. The bilateral rows `G ν⁺ = b` — joints, and the grip or card anchor when the
+//! fibre has one — are eliminated here, per fibre (a Schur complement, S = G M⁻¹ Gᵀ ≤ 9 × 9):
+//!
+//! ```text
+//! ν⁺ = ν_free + A p,   ν_free = ν + M⁻¹Gᵀ S⁻¹ (b − G ν),   A = M⁻¹ − M⁻¹Gᵀ S⁻¹ G M⁻¹
+//! ```
+//!
+//! where `p` is the generalised contact impulse on the fibre. Drift is corrected by Baumgarte:
+//! `b = target − (γ_B / h) C(q)`.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+
+/// The state of one rigid segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SegmentState {
+    /// Centre, mm.
+    pub centre: Vector3<f64>,
+    /// Unit axis (from the segment's first joint point to its second).
+    pub axis: Vector3<f64>,
+    /// Velocity of the centre, mm/ms.
+    pub v: Vector3<f64>,
+    /// Angular velocity, rad/ms (kept perpendicular to `axis`).
+    pub w: Vector3<f64>,
+}
+
+impl SegmentState {
+    /// The segment's end points for length `l`.
+    pub fn ends(&self, l: f64) -> (Vector3<f64>, Vector3<f64>) {
+        (self.centre - 0.5 * l * self.axis, self.centre + 0.5 * l * self.axis)
+    }
+
+    /// The velocity of the material point at lever `r` from the centre.
+    pub fn point_velocity(&self, r: &Vector3<f64>) -> Vector3<f64> {
+        self.v + self.w.cross(r)
+    }
+
+    /// Advances the segment by `h` with its velocities: r ← r + h v, the axis rotated by h ω
+    /// (Rodrigues) and renormalised; ω loses any component along the new axis.
+    pub fn integrate(&mut self, h: f64) {
+        self.centre += h * self.v;
+        let angle = self.w.norm() * h;
+        if angle > 0.0 {
+            let k = self.w / self.w.norm();
+            let a = self.axis;
+            self.axis = a * angle.cos() + k.cross(&a) * angle.sin() + k * k.dot(&a) * (1.0 - angle.cos());
+        }
+        self.axis = self.axis.normalize();
+        self.w -= self.axis * self.axis.dot(&self.w);
+    }
+}
+
+/// Segments of a fibre from its chain of joint points, all moving with velocity `v`.
+pub fn segments_from_points(points: &[Vector3<f64>], v: Vector3<f64>) -> Vec<SegmentState> {
+    points
+        .windows(2)
+        .map(|w| SegmentState { centre: 0.5 * (w[0] + w[1]), axis: (w[1] - w[0]).normalize(), v, w: Vector3::zeros() })
+        .collect()
+}
+
+/// The joint points of a chain for display and evaluation: the first end, the mid-points of
+/// each joint's two (nearly coincident) end points, the last end.
+pub fn joint_points(segs: &[SegmentState], l: f64) -> Vec<Vector3<f64>> {
+    let mut out = Vec::with_capacity(segs.len() + 1);
+    for (k, s) in segs.iter().enumerate() {
+        let (a, b) = s.ends(l);
+        if k == 0 {
+            out.push(a);
+        } else if let Some(last) = out.last_mut() {
+            *last = 0.5 * (*last + a);
+        }
+        out.push(b);
+    }
+    out
+}
+
+/// The largest joint separation |end_k − start_{k+1}| of a chain, mm.
+pub fn joint_separation(segs: &[SegmentState], l: f64) -> f64 {
+    segs.windows(2).map(|w| (w[0].ends(l).1 - w[1].ends(l).0).norm()).fold(0.0, f64::max)
+}
+
+/// Mass properties of a segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SegmentInertia {
+    /// Mass m, µg.
+    pub mass: f64,
+    /// Transverse moment of inertia I⊥, µg·mm².
+    pub inertia_perp: f64,
+    /// Length l, mm.
+    pub length: f64,
+}
+
+/// A prescribed motion of one material point of the fibre (a grip or a card): the point must
+/// reach `target` at the end of the sub-step, so its velocity is (target − p) / h — the
+/// prescribed velocity with the whole position error corrected in one step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Anchor {
+    /// Segment index.
+    pub segment: usize,
+    /// Position along the segment's axis from its centre, mm (−l/2..l/2).
+    pub along: f64,
+    /// Where the point must be at the end of the sub-step, mm.
+    pub target: Vector3<f64>,
+}
+
+impl Anchor {
+    /// The anchored point's position in the chain now.
+    pub fn position(&self, segs: &[SegmentState]) -> Vector3<f64> {
+        let s = &segs[self.segment];
+        s.centre + self.along * s.axis
+    }
+}
+
+/// Post-stabilisation of the joints [C: Cline & Pai 2003, position projection]: the centres are
+/// moved, axes kept, so that consecutive segments share their joint points exactly, with the
+/// mean of the centres unchanged (equal segment masses: the centre of mass does not move).
+/// Returns the largest joint separation before the projection, mm.
+pub fn project_joints(segs: &mut [SegmentState], l: f64) -> f64 {
+    let drift = joint_separation(segs, l);
+    if segs.len() < 2 {
+        return drift;
+    }
+    // Chain from an origin P₀: c_k = P₀ + l Σ_{i<k} a_i + (l/2) a_k; P₀ keeps the mean centre.
+    let mut offsets = Vec::with_capacity(segs.len());
+    let mut acc = Vector3::zeros();
+    for s in segs.iter() {
+        offsets.push(acc + 0.5 * l * s.axis);
+        acc += l * s.axis;
+    }
+    let n = segs.len() as f64;
+    let p0 = segs.iter().zip(&offsets).map(|(s, o)| s.centre - o).sum::<Vector3<f64>>() / n;
+    for (s, o) in segs.iter_mut().zip(&offsets) {
+        s.centre = p0 + o;
+    }
+    drift
+}
+
+/// The eliminated dynamics of one fibre for one sub-step.
+#[derive(Clone, Debug)]
+pub struct ChainDynamics {
+    /// Constrained inverse mass A (6 N_s square).
+    pub a: DMatrix<f64>,
+    /// Velocity with the bilateral constraints enforced and no contact impulse.
+    pub v_free: DVector<f64>,
+}
+
+fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
+    Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
+}
+
+/// Stacks the velocities of a chain into one vector `[v_0, ω_0, v_1, ω_1, …]`.
+pub fn velocity_vector(segs: &[SegmentState]) -> DVector<f64> {
+    let mut out = DVector::zeros(6 * segs.len());
+    for (k, s) in segs.iter().enumerate() {
+        out.fixed_rows_mut::<3>(6 * k).copy_from(&s.v);
+        out.fixed_rows_mut::<3>(6 * k + 3).copy_from(&s.w);
+    }
+    out
+}
+
+/// Writes a stacked velocity vector back into the chain.
+pub fn set_velocities(segs: &mut [SegmentState], nu: &DVector<f64>) {
+    for (k, s) in segs.iter_mut().enumerate() {
+        s.v = nu.fixed_rows::<3>(6 * k).into_owned();
+        s.w = nu.fixed_rows::<3>(6 * k + 3).into_owned();
+    }
+}
+
+/// The unconstrained inverse mass, spin about each axis dropped.
+fn inverse_mass(segs: &[SegmentState], m: &SegmentInertia) -> DMatrix<f64> {
+    let n = 6 * segs.len();
+    let mut minv = DMatrix::zeros(n, n);
+    for (k, s) in segs.iter().enumerate() {
+        for i in 0..3 {
+            minv[(6 * k + i, 6 * k + i)] = 1.0 / m.mass;
+        }
+        let rot = (Matrix3::identity() - s.axis * s.axis.transpose()) / m.inertia_perp;
+        minv.fixed_view_mut::<3, 3>(6 * k + 3, 6 * k + 3).copy_from(&rot);
+    }
+    minv
+}
+
+/// Eliminates the joints (and the anchor) of a chain for a sub-step of length `h`; the joints'
+/// drift is corrected with Baumgarte factor `baumgarte`.
+///
+/// The anchor is slightly compliant [R]: its rows get the constraint-force mixing
+/// `anchor_compliance / m` (ODE's CFM), i.e. the anchored point yields like a body of mass
+/// m / anchor_compliance. A rigid anchor makes the contact LCP infeasible whenever a contact sits
+/// at an anchored point and is driven closed by another anchored or held fibre (two carded
+/// fibres hooked side by side: measured, impulses of 3e3 µN·ms and a blow-up); with the
+/// compliance such a contact makes the anchor give way instead.
+pub fn chain_dynamics(
+    segs: &[SegmentState],
+    m: &SegmentInertia,
+    anchor: Option<&Anchor>,
+    h: f64,
+    baumgarte: f64,
+    anchor_compliance: f64,
+) -> ChainDynamics {
+    let n = 6 * segs.len();
+    let joints = segs.len().saturating_sub(1);
+    let rows = 3 * joints + if anchor.is_some() { 3 } else { 0 };
+    let minv = inverse_mass(segs, m);
+    let nu = velocity_vector(segs);
+    if rows == 0 {
+        return ChainDynamics { a: minv, v_free: nu };
+    }
+    let mut g = DMatrix::<f64>::zeros(rows, n);
+    let mut b = DVector::<f64>::zeros(rows);
+    let gain = baumgarte / h;
+    for k in 0..joints {
+        let (r1, r2) = (0.5 * m.length * segs[k].axis, -0.5 * m.length * segs[k + 1].axis);
+        let o = 3 * k;
+        g.fixed_view_mut::<3, 3>(o, 6 * k).copy_from(&Matrix3::identity());
+        g.fixed_view_mut::<3, 3>(o, 6 * k + 3).copy_from(&(-skew(&r1)));
+        g.fixed_view_mut::<3, 3>(o, 6 * (k + 1)).copy_from(&(-Matrix3::identity()));
+        g.fixed_view_mut::<3, 3>(o, 6 * (k + 1) + 3).copy_from(&skew(&r2));
+        let c = (segs[k].centre + r1) - (segs[k + 1].centre + r2);
+        b.fixed_rows_mut::<3>(o).copy_from(&(-gain * c));
+    }
+    if let Some(an) = anchor {
+        let o = 3 * joints;
+        let s = an.segment;
+        let r = an.along * segs[s].axis;
+        g.fixed_view_mut::<3, 3>(o, 6 * s).copy_from(&Matrix3::identity());
+        g.fixed_view_mut::<3, 3>(o, 6 * s + 3).copy_from(&(-skew(&r)));
+        b.fixed_rows_mut::<3>(o).copy_from(&((an.target - an.position(segs)) / h));
+    }
+    let gm = &g * &minv;
+    let mut s = &gm * g.transpose();
+    if anchor.is_some() {
+        for i in 3 * joints..rows {
+            s[(i, i)] += anchor_compliance / m.mass;
+        }
+    }
+    // S is SPD: every row block moves a segment's translation, whose inverse mass is 1/m.
+    let Some(chol) = s.cholesky() else { return ChainDynamics { a: minv, v_free: nu } };
+    let v_free = &nu + gm.transpose() * chol.solve(&(b - &g * &nu));
+    let a = &minv - gm.transpose() * chol.solve(&gm);
+    ChainDynamics { a, v_free }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn chain() -> Vec<SegmentState> {
+        let pts = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(1.0 + 0.6, 0.8, 0.0),
+            Vector3::new(1.6, 0.8, 1.0),
+        ];
+        segments_from_points(&pts, Vector3::new(1.0, 0.0, 0.0))
+    }
+
+    const M: SegmentInertia = SegmentInertia { mass: 0.156, inertia_perp: 0.156 / 12.0, length: 1.0 };
+
+    /// The free velocity satisfies the joint rows, and A maps any impulse to a velocity change
+    /// that keeps them: G A = 0.
+    #[test]
+    fn joints_hold_under_any_impulse() {
+        let mut segs = chain();
+        segs[1].v = Vector3::new(0.3, -2.0, 0.5);
+        let d = chain_dynamics(&segs, &M, None, 0.02, 0.0, 0.0);
+        let p = DVector::from_fn(18, |i, _| ((i * 7919) % 13) as f64 - 6.0);
+        let nu = &d.v_free + &d.a * p;
+        set_velocities(&mut segs, &nu);
+        for k in 0..2 {
+            let r1 = 0.5 * segs[k].axis;
+            let r2 = -0.5 * segs[k + 1].axis;
+            let rel = segs[k].point_velocity(&r1) - segs[k + 1].point_velocity(&r2);
+            assert!(rel.norm() < 1e-9, "joint {k}: {rel}");
+        }
+        // A is symmetric positive semi-definite.
+        assert!((&d.a - d.a.transpose()).amax() < 1e-9 * d.a.amax());
+        let e = d.a.clone().symmetric_eigenvalues();
+        assert!(e.min() > -1e-9 * e.max(), "{e}");
+    }
+
+    /// An anchored point gets the prescribed velocity; the rest of the chain follows by the
+    /// joints only.
+    #[test]
+    fn an_anchor_moves_its_point() {
+        let segs = chain();
+        let velocity = Vector3::new(4.9, 0.0, 0.0);
+        let target = segs[2].centre + 0.25 * segs[2].axis + 0.02 * velocity;
+        let an = Anchor { segment: 2, along: 0.25, target };
+        let d = chain_dynamics(&segs, &M, Some(&an), 0.02, 0.2, 0.0);
+        let mut s2 = segs.clone();
+        set_velocities(&mut s2, &d.v_free);
+        let v = s2[2].point_velocity(&(0.25 * segs[2].axis));
+        assert!((v - velocity).norm() < 1e-9, "{v}");
+        // Spin about each axis stays zero.
+        for s in &s2 {
+            assert!(s.w.dot(&s.axis).abs() < 1e-9);
+        }
+    }
+
+    /// Rodrigues keeps the axis a unit vector and a pure rotation keeps the joint on its place to
+    /// second order.
+    #[test]
+    fn integration_keeps_unit_axes() {
+        let mut s = chain()[0];
+        s.w = Vector3::new(0.0, 0.0, 3.0);
+        for _ in 0..100 {
+            s.integrate(0.01);
+        }
+        assert!((s.axis.norm() - 1.0).abs() < 1e-12);
+        let angle = 3.0_f64;
+        assert!((s.axis - Vector3::new(angle.cos(), angle.sin(), 0.0)).norm() < 1e-9);
+    }
+
+    /// Projection closes the joints exactly, keeps the axes and the mean centre.
+    #[test]
+    fn projection_closes_joints() {
+        let mut segs = chain();
+        segs[1].centre += Vector3::new(0.01, -0.02, 0.005);
+        let mean: Vector3<f64> = segs.iter().map(|s| s.centre).sum();
+        let axes: Vec<_> = segs.iter().map(|s| s.axis).collect();
+        let drift = project_joints(&mut segs, 1.0);
+        assert!(drift > 0.02, "{drift}");
+        assert!(joint_separation(&segs, 1.0) < 1e-12);
+        assert!((segs.iter().map(|s| s.centre).sum::<Vector3<f64>>() - mean).norm() < 1e-12);
+        assert!(segs.iter().zip(&axes).all(|(s, a)| s.axis == *a));
+    }
+
+    #[test]
+    fn joint_points_round_trip() {
+        let pts = [Vector3::new(0.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0), Vector3::new(1.0, 1.0, 0.0)];
+        let segs = segments_from_points(&pts, Vector3::zeros());
+        let back = joint_points(&segs, 1.0);
+        for (a, b) in pts.iter().zip(&back) {
+            assert!((a - b).norm() < 1e-12);
+        }
+        assert!(joint_separation(&segs, 1.0) < 1e-12);
+    }
+}

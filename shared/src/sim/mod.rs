@@ -1,0 +1,21 @@
+//! The simulation: the only module that wires the stages together (STYLE.md).
+//!
+//! - `chain` — one fibre's rigid segments, joints and anchor eliminated per fibre;
+//! - `roles` — held / gripped / carded / free and the CF ≥ EG rule (MODEL.md §6);
+//! - `teeth` — tooth columns and hooking (MODEL.md §4);
+//! - `assemble` — contact rows and the Stewart–Trinkle LCP (MODEL.md §7);
+//! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate;
+//! - `case` — one case end to end, W, and the cases that need no dynamics;
+//! - `stats` — solver statistics, invariants, stage times.
+
+pub mod assemble;
+pub mod case;
+pub mod chain;
+pub mod roles;
+pub mod scene;
+pub mod stats;
+pub mod teeth;
+
+pub use case::{run_case, CaseResult, Frame, Reason};
+#[cfg(test)]
+mod tests;

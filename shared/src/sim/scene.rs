@@ -1,0 +1,472 @@
+//! One sub-step of the scene, as named stages: classify → dynamics → detect → solve (assemble +
+//! LCP per island, in rounds) → integrate. The state (`Scene`) is plain data; the stages are
+//! functions over it with a timer each.
+//!
+//! The contact set of a sub-step [R, "model only what the scene needs"]: candidate pairs are
+//! segment pairs within the contact margin, at least one of them on a fibre that moves relative to
+//! the feed (two fibres moving with the feed cannot close a gap). A pair enters the LCP when its
+//! normal row would be violated by the velocities without it, or when it carried impulse in the
+//! previous sub-step; after a solve, pairs that the new velocities would close enter too and the
+//! LCP is solved again (warm-started), up to `max_rounds` rounds. A pair that is not in the LCP
+//! provably has no impulse: its normal row holds without one.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use nalgebra::{DVector, Vector3};
+
+use super::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms};
+use super::chain::{
+    chain_dynamics, joint_points, joint_separation, project_joints, set_velocities, velocity_vector, Anchor,
+    ChainDynamics, SegmentInertia, SegmentState,
+};
+use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
+use super::stats::{Invariants, SolverStats, StageTimes};
+use super::teeth::Teeth;
+use crate::contact::{candidate_pairs_of, Segment};
+use crate::evaluate::UnionFind;
+use crate::geometry::{capsule_gap, contact_normal};
+use crate::lcp::policy::solve_warm;
+use crate::lcp::SolveOptions;
+
+/// Everything a sub-step needs that does not change during a case.
+#[derive(Clone, Debug)]
+pub struct SceneParams {
+    /// Segment mass properties.
+    pub inertia: SegmentInertia,
+    /// Fibre radius, mm.
+    pub radius: f64,
+    /// Fibre–fibre friction coefficient.
+    pub mu: f64,
+    /// Sub-step h_sub, ms.
+    pub h: f64,
+    /// Friction directions n_d.
+    pub directions: usize,
+    /// Speculative-contact margin, mm.
+    pub margin: f64,
+    /// Baumgarte factor γ_B.
+    pub baumgarte: f64,
+    /// Overlap kept without correction, mm [R: 0.01 d_f].
+    pub allowed_overlap: f64,
+    /// Fraction of an overlap beyond `allowed_overlap` that a step corrects [0.8, R]. The
+    /// linearised rows miss a rotating segment's curvature by r θ²/2 a step (≤ 0.02 d_f at
+    /// `max_rotation` 0.03), so the steady overlap is about allowed + that / this fraction.
+    pub contact_correction: f64,
+    /// Feed speed after the ×K scale-up, v_f,eff = Δx_K / h, mm/ms.
+    pub feed_speed: f64,
+    /// LCP solver options.
+    pub solver: SolveOptions,
+    /// Solve contact islands separately.
+    pub split_islands: bool,
+    /// Skip islands that z = 0 solves.
+    pub skip_static_islands: bool,
+    /// Contact-set rounds at most per sub-step [4, R].
+    pub max_rounds: usize,
+    /// Largest rotation of a segment in one step, rad [0.03, R]: a sub-step is split into equal
+    /// steps so that no segment turns more than this (the linearised contact and joint rows are
+    /// then good to r θ²/2 ≈ 0.02 d_f at a segment's end) and no pair of fibres closes more than
+    /// the contact margin.
+    pub max_rotation: f64,
+    /// Steps at most per sub-step [32].
+    pub max_splits: u32,
+    /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R].
+    pub anchor_compliance: f64,
+}
+
+/// The state of a case in progress.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Per fibre, its segments.
+    pub fibres: Vec<Vec<SegmentState>>,
+    /// Per fibre, its role in the current sub-step.
+    pub roles: Vec<Role>,
+    /// The teeth.
+    pub teeth: Teeth,
+    /// Time, ms.
+    pub time: f64,
+    /// The parameters.
+    pub params: SceneParams,
+    /// Impulses of the previous sub-step by segment pair (warm start and contact persistence).
+    warm: BTreeMap<[usize; 4], Vec<f64>>,
+    /// Fibres ever hooked.
+    pub ever_carded: Vec<bool>,
+    /// Solver statistics so far.
+    pub solver: SolverStats,
+    /// Invariants so far.
+    pub invariants: Invariants,
+    /// Time per stage so far.
+    pub times: StageTimes,
+    /// The current step's length, ms (the sub-step, or a part of it).
+    h: f64,
+    /// Steps taken (sub-steps and their parts).
+    pub steps: u32,
+}
+
+fn lap(t: &mut Instant) -> f64 {
+    let now = Instant::now();
+    let s = (now - *t).as_secs_f64();
+    *t = now;
+    s
+}
+
+impl Scene {
+    /// A scene with the fibres (joint-point chains) moving with the feed.
+    pub fn new(fibres: &[Vec<Vector3<f64>>], teeth: Teeth, params: SceneParams) -> Self {
+        let feed = Vector3::new(params.feed_speed, 0.0, 0.0);
+        let fibres: Vec<Vec<SegmentState>> =
+            fibres.iter().map(|f| super::chain::segments_from_points(f, feed)).collect();
+        let n = fibres.len();
+        Self {
+            fibres,
+            roles: vec![Role::Free; n],
+            teeth,
+            time: 0.0,
+            params,
+            warm: BTreeMap::new(),
+            ever_carded: vec![false; n],
+            solver: SolverStats::default(),
+            invariants: Invariants::default(),
+            times: StageTimes::default(),
+            h: 0.0,
+            steps: 0,
+        }
+    }
+
+    /// The fibres as joint-point chains.
+    pub fn chains(&self) -> Vec<Vec<Vector3<f64>>> {
+        self.fibres.iter().map(|f| joint_points(f, self.params.inertia.length)).collect()
+    }
+
+    /// True while some fibre is in the nip (gripped or held).
+    pub fn any_gripped(&self) -> bool {
+        self.roles.iter().any(|r| matches!(r, Role::Gripped(_) | Role::Held))
+    }
+
+    /// One sub-step, split into equal steps where the scene moves fast (`max_rotation`, margin).
+    pub fn step(&mut self) {
+        let p = &self.params;
+        let (l, feed) = (p.inertia.length, Vector3::new(p.feed_speed, 0.0, 0.0));
+        let (mut w_max, mut v_max) = (0.0_f64, 0.0_f64);
+        for s in self.fibres.iter().flatten() {
+            w_max = w_max.max(s.w.norm());
+            v_max = v_max.max((s.v - feed).norm() + 0.5 * l * s.w.norm());
+        }
+        let by_rotation = w_max * p.h / p.max_rotation;
+        let by_margin = if p.margin > 0.0 { 2.0 * v_max * p.h / p.margin } else { 1.0 };
+        let k = (by_rotation.max(by_margin).ceil() as u32).clamp(1, p.max_splits.max(1));
+        self.h = p.h / f64::from(k);
+        for _ in 0..k {
+            self.step_once();
+        }
+    }
+
+    fn step_once(&mut self) {
+        self.steps += 1;
+        let mut clock = Instant::now();
+        self.classify();
+        self.times.classify += lap(&mut clock);
+        let mut dynamics = self.dynamics();
+        self.times.dynamics += lap(&mut clock);
+        let candidates = self.detect(&dynamics);
+        self.times.detect += lap(&mut clock);
+        // `solve` times its own assemble and solve parts.
+        let nu = self.solve(&mut dynamics, &candidates);
+        let _ = lap(&mut clock);
+        self.integrate(&nu);
+        self.times.integrate += lap(&mut clock);
+    }
+
+    /// Roles at the start of the sub-step, then hooking by the teeth's paths over it.
+    fn classify(&mut self) {
+        let (t0, t1, l) = (self.time, self.time + self.h, self.params.inertia.length);
+        for f in 0..self.fibres.len() {
+            if matches!(self.roles[f], Role::Carded(_)) {
+                continue;
+            }
+            let points = joint_points(&self.fibres[f], l);
+            let max_x = points.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max);
+            self.roles[f] = if max_x < 0.0 {
+                Role::Held
+            } else if let Some((segment, along)) = first_crossing(&points, l) {
+                match self.roles[f] {
+                    Role::Gripped(g) => Role::Gripped(g),
+                    _ => {
+                        let s = &self.fibres[f][segment];
+                        Role::Gripped(Grip { segment, along, origin: s.centre + along * s.axis, since: t0 })
+                    }
+                }
+            } else {
+                Role::Free
+            };
+            if matches!(self.roles[f], Role::Held) {
+                continue;
+            }
+            let hook = self.fibres[f].iter().enumerate().find_map(|(k, s)| {
+                let (a, b) = s.ends(l);
+                self.teeth.hook(a, b, t0, t1).map(|c| (k, c))
+            });
+            let Some((segment, c)) = hook else { continue };
+            let along = (c.s - 0.5) * l;
+            if let Role::Gripped(g) = self.roles[f] {
+                let total = l * self.fibres[f].len() as f64;
+                if !card_wins(arc_length(g.segment, g.along, l), arc_length(segment, along, l), total) {
+                    continue;
+                }
+            }
+            let s = &self.fibres[f][segment];
+            let p = s.centre + along * s.axis;
+            let offset = Vector3::new(p.x - c.tooth_at.x, p.y - c.tooth_at.y, p.z);
+            self.roles[f] = Role::Carded(Hook { segment, along, column: c.column, tooth: c.tooth, offset });
+            self.ever_carded[f] = true;
+        }
+    }
+
+    /// Where a hooked point must be at time t.
+    fn card_target(&self, h: &Hook, t: f64) -> Vector3<f64> {
+        let x = self.teeth.column_x(h.column, t).unwrap_or(self.teeth.x0);
+        Vector3::new(x + h.offset.x, self.teeth.tooth_y(h.column, h.tooth) + h.offset.y, h.offset.z)
+    }
+
+    /// The anchor of fibre f, if any, with its target at time t.
+    fn anchor(&self, f: usize, t: f64) -> Option<Anchor> {
+        match self.roles[f] {
+            Role::Gripped(g) => {
+                Some(Anchor { segment: g.segment, along: g.along, target: g.target(t, self.params.feed_speed) })
+            }
+            Role::Carded(h) => Some(Anchor { segment: h.segment, along: h.along, target: self.card_target(&h, t) }),
+            Role::Held | Role::Free => None,
+        }
+    }
+
+    /// Joints and anchors eliminated per fibre; held fibres get the feed velocity, kinematic. A
+    /// free fibre moving rigidly with the feed keeps its velocity (its joint rows hold), and its A
+    /// is left empty until a contact needs it ([`Self::ensure_dynamics`]).
+    fn dynamics(&mut self) -> Vec<ChainDynamics> {
+        let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
+        (0..self.fibres.len())
+            .map(|f| {
+                let quiet = self.fibres[f].iter().all(|s| s.v == feed && s.w == Vector3::zeros());
+                match self.roles[f] {
+                    Role::Held => {
+                        for s in &mut self.fibres[f] {
+                            (s.v, s.w) = (feed, Vector3::zeros());
+                        }
+                    }
+                    Role::Free if quiet => {}
+                    _ => return self.chain(f),
+                }
+                ChainDynamics { a: nalgebra::DMatrix::zeros(0, 0), v_free: velocity_vector(&self.fibres[f]) }
+            })
+            .collect()
+    }
+
+    fn chain(&self, f: usize) -> ChainDynamics {
+        let anchor = self.anchor(f, self.time + self.h);
+        let p = &self.params;
+        chain_dynamics(&self.fibres[f], &p.inertia, anchor.as_ref(), self.h, p.baumgarte, p.anchor_compliance)
+    }
+
+    /// Computes the full dynamics of every dynamic fibre of the contacts `set` that lacks it.
+    fn ensure_dynamics(&self, dynamics: &mut [ChainDynamics], cands: &[ContactRows], set: &[usize], dynamic: &[bool]) {
+        for &c in set {
+            for &f in &cands[c].fibre {
+                if dynamic[f] && dynamics[f].a.nrows() == 0 {
+                    dynamics[f] = self.chain(f);
+                }
+            }
+        }
+    }
+
+    /// Candidate contacts within the margin, with rows, for pairs where some fibre moves relative
+    /// to the feed. Records the deepest overlap seen.
+    fn detect(&mut self, dynamics: &[ChainDynamics]) -> Vec<ContactRows> {
+        let p = &self.params;
+        let l = p.inertia.length;
+        let feed = Vector3::new(p.feed_speed, 0.0, 0.0);
+        let moving: Vec<bool> = dynamics
+            .iter()
+            .map(|d| {
+                d.v_free.as_slice().chunks(6).any(|c| {
+                    (Vector3::new(c[0], c[1], c[2]) - feed).norm() > 1e-9
+                        || Vector3::new(c[3], c[4], c[5]).norm() > 1e-9
+                })
+            })
+            .collect();
+        let segs: Vec<Segment> = self
+            .fibres
+            .iter()
+            .enumerate()
+            .flat_map(|(f, chain)| {
+                chain.iter().enumerate().map(move |(k, s)| {
+                    let (a, b) = s.ends(l);
+                    Segment { fibre: f as u32, index: k as u32, a, b }
+                })
+            })
+            .collect();
+        let mut out = Vec::new();
+        let mut deepest = 0.0_f64;
+        let active: Vec<bool> = segs.iter().map(|s| moving[s.fibre as usize]).collect();
+        for (i, j) in candidate_pairs_of(&segs, &active, p.radius + 0.5 * p.margin, l) {
+            let (si, sj) = (&segs[i], &segs[j]);
+            let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
+            let (cp, gap) = capsule_gap(si.a, si.b, sj.a, sj.b, p.radius, p.radius);
+            deepest = deepest.max(-gap);
+            if gap > p.margin {
+                continue;
+            }
+            let n = contact_normal(si.a, si.b, sj.a, sj.b, &cp);
+            let pts = [cp.point_a + p.radius * n, cp.point_b - p.radius * n];
+            let (ki, kj) = (si.index as usize, sj.index as usize);
+            let st = [&self.fibres[fi][ki], &self.fibres[fj][kj]];
+            out.push(ContactRows::new([fi, fj], [ki, kj], st, pts, n, gap, p.mu, p.directions));
+        }
+        self.invariants.penetration = self.invariants.penetration.max(deepest / (2.0 * p.radius));
+        out
+    }
+
+    /// The contact LCPs in rounds; returns every fibre's new velocity.
+    fn solve(&mut self, dynamics: &mut [ChainDynamics], cands: &[ContactRows]) -> Vec<DVector<f64>> {
+        let mut p = self.params.clone();
+        p.h = self.h;
+        let dynamic: Vec<bool> = self.roles.iter().map(|r| !matches!(r, Role::Held)).collect();
+        let offsets: Vec<f64> =
+            cands.iter().map(|c| normal_offset(c.gap, p.h, p.allowed_overlap, p.contact_correction)).collect();
+        let key = |c: &ContactRows| [c.fibre[0], c.segment[0], c.fibre[1], c.segment[1]];
+        let closing = |c: usize, nu: &[&DVector<f64>]| {
+            let ct = &cands[c];
+            ct.row_velocity(0, [nu[ct.fibre[0]], nu[ct.fibre[1]]]) + offsets[c] < -1e-9
+        };
+        let free: Vec<&DVector<f64>> = dynamics.iter().map(|d| &d.v_free).collect();
+        let mut active: Vec<bool> =
+            (0..cands.len()).map(|c| self.warm.contains_key(&key(&cands[c])) || closing(c, &free)).collect();
+        drop(free);
+        let mut z: Vec<Vec<f64>> =
+            cands.iter().map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| vec![0.0; c.block()])).collect();
+        let mut nu: Vec<DVector<f64>> = dynamics.iter().map(|d| d.v_free.clone()).collect();
+        for round in 0..p.max_rounds.max(1) {
+            let set: Vec<usize> = (0..cands.len()).filter(|&c| active[c]).collect();
+            if round == 0 {
+                self.solver.contacts += set.len() as u64;
+            }
+            self.ensure_dynamics(dynamics, cands, &set, &dynamic);
+            let terms = FibreTerms { dynamics, dynamic: &dynamic };
+            for island in islands(cands, &set, &dynamic, self.fibres.len(), p.split_islands) {
+                let mut clock = Instant::now();
+                let lcp = assemble(cands, &island, &terms, &offsets);
+                self.times.assemble += lap(&mut clock);
+                if p.skip_static_islands && lcp.q.iter().all(|&q| q >= 0.0) {
+                    self.solver.skipped_islands += 1;
+                    island.iter().for_each(|&c| z[c].iter_mut().for_each(|v| *v = 0.0));
+                    continue;
+                }
+                let z0: Vec<f64> = island.iter().flat_map(|&c| z[c].iter().copied()).collect();
+                let r = solve_warm(&lcp, &z0, &p.solver);
+                self.times.solve += lap(&mut clock);
+                self.solver.record(&r);
+                let mut o = 0;
+                for &c in &island {
+                    let b = cands[c].block();
+                    z[c].copy_from_slice(&r.z[o..o + b]);
+                    self.invariants.cone_excess = self.invariants.cone_excess.max(cone_excess(&cands[c], &z[c], &r.z));
+                    o += b;
+                }
+            }
+            // Velocities with the impulses of every active contact.
+            let mut imp: Vec<DVector<f64>> = dynamics.iter().map(|d| DVector::zeros(d.v_free.len())).collect();
+            let flat: Vec<f64> = set.iter().flat_map(|&c| z[c].iter().copied()).collect();
+            accumulate(cands, &set, &flat, &mut imp);
+            for f in 0..nu.len() {
+                nu[f] = if dynamic[f] && dynamics[f].a.nrows() > 0 {
+                    &dynamics[f].v_free + &dynamics[f].a * &imp[f]
+                } else {
+                    dynamics[f].v_free.clone()
+                };
+            }
+            let refs: Vec<&DVector<f64>> = nu.iter().collect();
+            let new: Vec<usize> = (0..cands.len()).filter(|&c| !active[c] && closing(c, &refs)).collect();
+            if new.is_empty() {
+                break;
+            }
+            if round + 1 == p.max_rounds.max(1) {
+                self.solver.unresolved_substeps += 1;
+                break;
+            }
+            self.solver.extra_rounds += 1;
+            new.into_iter().for_each(|c| active[c] = true);
+        }
+        self.warm = (0..cands.len())
+            .filter(|&c| active[c] && z[c].iter().any(|&v| v > 0.0))
+            .map(|c| (key(&cands[c]), z[c].clone()))
+            .collect();
+        nu
+    }
+
+    /// New velocities, then positions and the joints' post-stabilisation; checks the anchors
+    /// and the joints.
+    fn integrate(&mut self, nu: &[DVector<f64>]) {
+        let (h, l) = (self.h, self.params.inertia.length);
+        let t1 = self.time + h;
+        for (f, nu_f) in nu.iter().enumerate() {
+            set_velocities(&mut self.fibres[f], nu_f);
+            let anchor = self.anchor(f, t1);
+            for s in &mut self.fibres[f] {
+                s.integrate(h);
+            }
+            let drift = project_joints(&mut self.fibres[f], l) / l;
+            let inv = &mut self.invariants;
+            inv.joint_drift = inv.joint_drift.max(drift);
+            inv.joint_separation = inv.joint_separation.max(joint_separation(&self.fibres[f], l) / l);
+            if let Some(a) = anchor {
+                let err = (a.position(&self.fibres[f]) - a.target).norm();
+                match self.roles[f] {
+                    Role::Gripped(_) => inv.grip_position_error = inv.grip_position_error.max(err),
+                    _ => inv.card_position_error = inv.card_position_error.max(err),
+                }
+            }
+            let finite = self.fibres[f].iter().all(|s| {
+                s.centre.iter().chain(s.axis.iter()).chain(s.v.iter()).chain(s.w.iter()).all(|x| x.is_finite())
+            });
+            inv.non_finite |= !finite;
+        }
+        self.time = t1;
+    }
+}
+
+/// Σβ − μ p_n of a contact's block, relative to the largest normal impulse of its LCP.
+fn cone_excess(c: &ContactRows, block: &[f64], all: &[f64]) -> f64 {
+    let nd = c.rows[0].len() - 1;
+    let pn_max = all.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
+    let sum: f64 = block[1..=nd].iter().sum();
+    ((sum - c.mu * block[0]) / pn_max).max(0.0)
+}
+
+/// The contact islands of `set`: connected through shared dynamic fibres (kinematic fibres do
+/// not connect). Deterministic order: by the lowest contact index of each island.
+fn islands(cands: &[ContactRows], set: &[usize], dynamic: &[bool], fibres: usize, split: bool) -> Vec<Vec<usize>> {
+    if set.is_empty() {
+        return Vec::new();
+    }
+    if !split {
+        return vec![set.to_vec()];
+    }
+    let mut uf = UnionFind::new(fibres);
+    for &c in set {
+        let [a, b] = cands[c].fibre;
+        if dynamic[a] && dynamic[b] {
+            uf.union(a, b);
+        }
+    }
+    let mut by_root: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
+    let mut order: Vec<(usize, usize)> = Vec::new();
+    for &c in set {
+        let [a, b] = cands[c].fibre;
+        let f = if dynamic[a] { a } else { b };
+        let root = uf.find(f);
+        let entry = by_root.entry(root).or_default();
+        if entry.is_empty() {
+            order.push((c, root));
+        }
+        entry.push(c);
+    }
+    order.into_iter().filter_map(|(_, root)| by_root.remove(&root)).collect()
+}

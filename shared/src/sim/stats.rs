@@ -1,0 +1,99 @@
+//! What a simulation records besides its state: the solver's statistics, the invariants it
+//! checked, and the time per stage.
+
+use serde::Serialize;
+
+use crate::lcp::report::MethodUsed;
+use crate::lcp::{SolveReport, Status};
+
+/// The LCP solver over a case.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SolverStats {
+    /// LCP solves (one per island per round).
+    pub solves: u64,
+    /// Islands whose LCP was skipped because z = 0 solves it (q ≥ 0).
+    pub skipped_islands: u64,
+    /// FB Newton iterations, summed.
+    pub newton_iterations: u64,
+    /// PGS sweeps, summed.
+    pub pgs_sweeps: u64,
+    /// Solves whose answer came from a fall-back (proximal Newton, PGS + polish, Lemke).
+    pub fallbacks: u64,
+    /// Solves that ended not converged or infeasible.
+    pub not_converged: u64,
+    /// Worst natural-map error of a returned answer.
+    pub worst_error: f64,
+    /// Largest LCP (unknowns).
+    pub largest_lcp: u64,
+    /// Contacts in the LCPs, summed over sub-steps.
+    pub contacts: u64,
+    /// Contact-set rounds beyond the first (pairs found to close only after a solve).
+    pub extra_rounds: u64,
+    /// Sub-steps that still had closing pairs outside the contact set after the last round.
+    pub unresolved_substeps: u64,
+}
+
+impl SolverStats {
+    /// Adds one solve.
+    pub fn record(&mut self, r: &SolveReport) {
+        self.solves += 1;
+        self.largest_lcp = self.largest_lcp.max(r.n as u64);
+        for s in &r.stages {
+            match s.method {
+                MethodUsed::Pgs => self.pgs_sweeps += s.iterations as u64,
+                MethodUsed::FbNewton | MethodUsed::ProximalNewton => self.newton_iterations += s.iterations as u64,
+                _ => {}
+            }
+        }
+        if !matches!(r.method, MethodUsed::FbNewton | MethodUsed::Pgs) {
+            self.fallbacks += 1;
+        }
+        if r.status != Status::Converged {
+            self.not_converged += 1;
+        }
+        self.worst_error = self.worst_error.max(r.error);
+    }
+}
+
+/// The physical invariants of MODEL.md and issue 3, as worst values over a case.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Invariants {
+    /// Largest joint separation of the state, as a fraction of the segment length (must stay
+    /// < 1e-3).
+    pub joint_separation: f64,
+    /// Largest joint separation a step's integration left before the post-stabilisation closed
+    /// it, as a fraction of the segment length (a measure of the step's accuracy).
+    pub joint_drift: f64,
+    /// Deepest contact overlap, as a fraction of the fibre diameter (must stay < 0.1).
+    pub penetration: f64,
+    /// Largest excess of the friction impulse over the cone, Σβ − μ p_n, relative to the largest
+    /// normal impulse of its LCP (≈ the solver tolerance).
+    pub cone_excess: f64,
+    /// Largest distance of a gripped point from where the feed has carried it, at the end of a
+    /// step, mm.
+    pub grip_position_error: f64,
+    /// Largest distance of a carded point from where its tooth has carried it, at the end of a
+    /// step, mm.
+    pub card_position_error: f64,
+    /// True if any state value was not finite (the case is then failed).
+    pub non_finite: bool,
+}
+
+/// Seconds spent in each stage.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct StageTimes {
+    /// Roles and hooking.
+    pub classify: f64,
+    /// Eliminating joints and anchors per fibre.
+    pub dynamics: f64,
+    /// Broad and narrow phase.
+    pub detect: f64,
+    /// Building the LCPs.
+    pub assemble: f64,
+    /// Solving them.
+    pub solve: f64,
+    /// Velocities and positions.
+    pub integrate: f64,
+    /// The contact graph, union–find, W.
+    pub evaluate: f64,
+}

@@ -1,0 +1,124 @@
+//! Small scenes with known answers: the stages together, without a tuft.
+
+use nalgebra::Vector3;
+
+use super::case::scene_params;
+use super::chain::joint_separation;
+use super::roles::Role;
+use super::scene::Scene;
+use super::teeth::Teeth;
+use crate::config::CaseConfig;
+use crate::model::{FibreProps, TakerIn};
+
+fn params() -> (super::scene::SceneParams, TakerIn, FibreProps) {
+    let cfg = CaseConfig::default();
+    let t = TakerIn::new(&cfg.machine);
+    let props = FibreProps::new(&cfg.material.resolve(), 1.0);
+    (scene_params(&cfg, &t, &props), t, props)
+}
+
+fn no_teeth(t: &TakerIn) -> Teeth {
+    Teeth::new(10.0, t.tooth_speed, t.tooth_step, 0, (-1.0, 1.0), 1.0, 0.5, 0.026)
+}
+
+fn straight(from: Vector3<f64>, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
+    (0..4).map(|k| from + f64::from(k) * dir.normalize()).collect()
+}
+
+fn momentum_x(s: &Scene) -> f64 {
+    s.fibres.iter().flatten().map(|g| s.params.inertia.mass * g.v.x).sum()
+}
+
+fn kinetic_energy(s: &Scene) -> f64 {
+    let (m, i) = (s.params.inertia.mass, s.params.inertia.inertia_perp);
+    s.fibres.iter().flatten().map(|g| 0.5 * m * g.v.norm_squared() + 0.5 * i * g.w.norm_squared()).sum()
+}
+
+/// A fibre in front of the nip with no tooth moves with the feed and needs no solve.
+#[test]
+fn a_free_fibre_moves_with_the_feed() {
+    let (p, t, _) = params();
+    let feed = p.feed_speed;
+    let start = straight(Vector3::new(0.5, 0.0, 0.0), Vector3::new(1.0, 0.2, 0.1));
+    let mut s = Scene::new(std::slice::from_ref(&start), no_teeth(&t), p);
+    for _ in 0..16 {
+        s.step();
+    }
+    assert_eq!(s.roles[0], Role::Free);
+    assert_eq!(s.solver.solves, 0);
+    let moved = s.chains()[0][0] - start[0];
+    assert!((moved - Vector3::new(feed * s.time, 0.0, 0.0)).norm() < 1e-12, "{moved}");
+}
+
+/// A fibre across the gripping line is gripped at its crossing; the grip point moves with the
+/// feed even when the fibre is set spinning.
+#[test]
+fn a_gripped_point_moves_with_the_feed() {
+    let (p, t, _) = params();
+    let feed = p.feed_speed;
+    let mut s = Scene::new(&[straight(Vector3::new(-1.5, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0))], no_teeth(&t), p);
+    for g in &mut s.fibres[0] {
+        g.w = Vector3::new(0.0, 0.0, 2.0);
+    }
+    s.step();
+    let Role::Gripped(g) = s.roles[0] else { panic!("{:?}", s.roles[0]) };
+    assert_eq!((g.segment, g.along), (1, 0.0));
+    for _ in 0..31 {
+        s.step();
+    }
+    let at = s.fibres[0][1].centre;
+    assert!((at - (g.origin + Vector3::new(feed * (s.time - g.since), 0.0, 0.0))).norm() < 1e-3, "{at}");
+    assert!(s.invariants.grip_position_error < 1e-3, "{:?}", s.invariants);
+    assert!(joint_separation(&s.fibres[0], 1.0) < 1e-12);
+}
+
+/// A fibre crossing a tooth's path is hooked and its hooking point then travels with the tooth
+/// (within 1 µm at the end; within 5 µm, less than half a fibre diameter, at every step).
+#[test]
+fn a_carded_point_moves_with_its_tooth() {
+    let (p, t, _) = params();
+    // Column 0 appears at x0 = 2.0; tooth 0 runs along y = 0 (y-range 0.5..0.5).
+    let teeth = Teeth::new(2.0, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.026);
+    assert!(teeth.tooth_y(0, 0).abs() < 1e-15);
+    let start = straight(Vector3::new(0.5, -0.5, 0.2), Vector3::new(1.0, 0.2, 0.0));
+    let mut s = Scene::new(&[start], teeth, p);
+    for _ in 0..24 {
+        s.step();
+    }
+    let Role::Carded(h) = s.roles[0] else { panic!("not carded: {:?}", s.roles[0]) };
+    let c = s.fibres[0][h.segment].centre + h.along * s.fibres[0][h.segment].axis;
+    let tooth = Vector3::new(s.teeth.column_x(0, s.time).unwrap_or(f64::NAN), 0.0, 0.0);
+    assert!((c.x - (tooth.x + h.offset.x)).abs() < 1e-3 && (c.y - h.offset.y).abs() < 1e-3, "{c} vs {tooth}");
+    // The anchor's compliance lets the point lag by a few µm in the step that jerks it from the
+    // feed to the tooth's speed; it is back on the tooth within a step.
+    assert!(s.invariants.card_position_error < 5e-3, "{:?}", s.invariants);
+    assert!(s.invariants.joint_separation < 1e-3);
+}
+
+/// A free fibre thrown across another's path: the contact stops the overlap, momentum along x is
+/// conserved (no external impulse), kinetic energy does not grow, friction stays in its cone.
+#[test]
+fn a_collision_conserves_momentum_and_does_not_penetrate() {
+    let (p, t, props) = params();
+    let d = props.diameter;
+    let a = straight(Vector3::new(0.5, -1.5, 0.0), Vector3::new(0.0, 1.0, 0.0));
+    // B lies across A's path a little ahead in x, tilted so the contact has friction work to do.
+    let b = straight(Vector3::new(0.5 + d + 0.01, -1.0, -1.0), Vector3::new(0.0, 1.0, 1.0));
+    let mut s = Scene::new(&[a, b], no_teeth(&t), p);
+    for g in &mut s.fibres[0] {
+        g.v += Vector3::new(2.0, 0.3, 0.0);
+    }
+    let (p0, e0) = (momentum_x(&s), kinetic_energy(&s));
+    for _ in 0..40 {
+        s.step();
+    }
+    assert!(s.solver.solves > 0, "the fibres never met");
+    assert_eq!(s.solver.not_converged, 0);
+    let (p1, e1) = (momentum_x(&s), kinetic_energy(&s));
+    assert!((p1 - p0).abs() < 1e-3 * p0.abs(), "momentum {p0} → {p1}");
+    assert!(e1 <= e0 * (1.0 + 1e-6), "energy {e0} → {e1}");
+    let moved_b = s.fibres[1][0].v.x - s.params.feed_speed;
+    assert!(moved_b > 0.1, "B was not pushed: {moved_b}");
+    assert!(s.invariants.penetration < 0.1, "{:?}", s.invariants);
+    assert!(s.invariants.cone_excess < 1e-3, "{:?}", s.invariants);
+}
