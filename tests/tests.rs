@@ -3,5 +3,6 @@
 //! The binary is found through `TUFTSWEEP_BIN`, else beside this test executable
 //! (`target/<profile>/tuftsweep`); build it first (`cargo build --workspace`).
 
+mod case_cli;
 mod common;
 mod lcp_cli;

@@ -16,12 +16,18 @@ pub struct TuftParams {
     pub segment_length_mm: f64,
     /// Virtual tufts per parameter point N_T, each from its own seed [10, P].
     pub tufts: u32,
-    /// Start-point box (x, y, z), mm [4.3 × 1.2 × 0.35, R].
+    /// The tuft's box (x, y, z), mm [4.3 × 1.2 × 0.35, R]: every fibre's x-range lies inside
+    /// the box's x-range (so the tuft's x-extent L is about the box's length) and its centre of
+    /// mass's (y, z) inside the box's y–z cross-section; its ends may leave the box in y and z.
     pub box_mm: [f64; 3],
     /// von Mises–Fisher concentration κ of the first segment's direction around ±x [3, R].
     pub kappa: f64,
     /// Standard deviation of the bend between consecutive segments, degrees [30, R].
     pub bend_sd_deg: f64,
+    /// Compaction's gap closing: fibre pairs whose gap after placement is at most this many fibre
+    /// diameters are brought to touching by rigid moves of whole fibres, in d_f [2.0, R; sets
+    /// the contacts per fibre: measured 5.0–5.6 at 2.0 over tufts 0–9]. 0 turns gap closing off.
+    pub closing_gap_diameters: f64,
     /// Base seed; tuft τ uses a seed derived from it and τ [1].
     pub seed: u64,
 }
@@ -36,6 +42,7 @@ impl Default for TuftParams {
             box_mm: [4.3, 1.2, 0.35],
             kappa: 3.0,
             bend_sd_deg: 30.0,
+            closing_gap_diameters: 2.0,
             seed: 1,
         }
     }
@@ -54,7 +61,9 @@ impl TuftParams {
         let k = self.kappa;
         check(k.is_finite() && k >= 0.0, "tuft.kappa", "a finite number ≥ 0", k)?;
         let b = self.bend_sd_deg;
-        check(b.is_finite() && (0.0..=180.0).contains(&b), "tuft.bend_sd_deg", "a number in [0, 180]", b)
+        check(b.is_finite() && (0.0..=180.0).contains(&b), "tuft.bend_sd_deg", "a number in [0, 180]", b)?;
+        let g = self.closing_gap_diameters;
+        check(g.is_finite() && g >= 0.0, "tuft.closing_gap_diameters", "a finite number ≥ 0", g)
     }
 }
 
@@ -67,5 +76,14 @@ mod tests {
         let t = TuftParams::default();
         assert_eq!((t.fibres, t.segments, t.segment_length_mm, t.tufts), (200, 3, 1.0, 10));
         assert_eq!((t.box_mm, t.kappa, t.bend_sd_deg, t.seed), ([4.3, 1.2, 0.35], 3.0, 30.0, 1));
+        assert_eq!(t.closing_gap_diameters, 2.0);
+    }
+
+    #[test]
+    fn a_negative_closing_gap_is_refused_by_name() {
+        let t = TuftParams { closing_gap_diameters: -1.0, ..TuftParams::default() };
+        let e = t.validate().unwrap_err();
+        assert!(e.to_string().starts_with("tuft.closing_gap_diameters"), "{e}");
+        assert!(TuftParams { closing_gap_diameters: 0.0, ..TuftParams::default() }.validate().is_ok());
     }
 }

@@ -1,12 +1,18 @@
-//! Compaction [R]: fibres outside the largest touching assembly move towards it in small steps
-//! (at most half a radius a step, so no fibre passes through another), overlaps are resolved
-//! after each step by moving whole fibres apart (rigid translations keep the joints intact),
-//! until the tuft is one assembly in which every fibre touches another. Only outsiders move, so
-//! the assembly is never squeezed and its overlaps resolve; overlaps are resolved to zero gap, so
-//! every contact made is a touching contact (gap ≤ the tolerance of MODEL.md §8).
+//! Compaction [R], in two stages. First **gap closing** (`close`): near fibre pairs are brought to
+//! touching by rigid moves and turns of whole fibres; this makes the contacts (several per fibre).
+//! Then **pulling in the outsiders**: fibres outside the largest touching assembly move towards
+//! it in small steps (at most half a radius a step, so no fibre passes through another), overlaps
+//! are resolved after each step by moving whole fibres apart (rigid translations keep the joints
+//! intact), until the tuft is one assembly in which every fibre touches another. Only outsiders
+//! move, so the assembly is never squeezed and its overlaps resolve; overlaps are resolved to zero
+//! gap, so every contact made is a touching contact (gap ≤ the tolerance of MODEL.md §8).
+//!
+//! Drawing the whole tuft together instead (an earlier option) squeezed it: measured on tufts
+//! 0–2, 4.7–5.0 contacts per fibre cost overlaps of 0.13–0.21 d_f and 45 s a tuft.
 
 use nalgebra::Vector3;
 
+use super::close::close_gaps;
 use crate::contact::{candidate_pairs, segments_of};
 use crate::evaluate::{touching_pairs, UnionFind};
 use crate::geometry::{capsule_gap, contact_normal};
@@ -24,14 +30,20 @@ pub struct CompactParams {
     pub max_steps: usize,
     /// Overlap-resolution passes at most per step [50].
     pub resolve_passes: usize,
-    /// Once connected, the whole tuft is drawn together until each fibre touches this many
-    /// others on average [0: off]. MODEL.md §10 finds 3–10 plausible for loose tufts, but drawing
-    /// the tuft together squeezes it: measured on seeds 0–2, a target of 4 gave 4.7–5.0 contacts
-    /// per fibre with overlaps of 0.13–0.21 d_f and 45 s a tuft, against 2.0 contacts, overlaps
-    /// below 0.001 d_f and 1.3 s without it. Open problem (issue 3).
-    pub target_contacts: f64,
-    /// Fraction of its distance to the tuft's centroid a fibre moves per densification step [0.01].
-    pub densify_pull: f64,
+    /// Gap closing [R]: fibre pairs with a gap at most this are brought to touching, mm [0.024
+    /// = 2 d_f at d_f = 12 µm; `generate` sets it from `tuft.closing_gap_diameters`; 0: off].
+    pub closing_gap: f64,
+    /// Gap closing: the most a bond's gap shrinks in one sweep, mm [0.003 = ½ radius].
+    pub closing_step: f64,
+    /// Gap closing: sweeps at most per round [800; measured on tufts 0–9, 200 gave 4.2–4.8
+    /// contacts per fibre, 800 gave 5.0–5.6 at ≤ 0.75 s a tuft].
+    pub closing_sweeps: usize,
+    /// Gap closing: rounds at most; after each unsettled round the bonds still open are dropped
+    /// [4].
+    pub closing_rounds: usize,
+    /// Gap closing: floor of a fibre's radius of gyration about any axis in the rigid-body metric,
+    /// mm [0.1 = 0.1 l]: without it a nearly straight fibre would spin about its own axis.
+    pub gyration_radius: f64,
 }
 
 impl Default for CompactParams {
@@ -42,8 +54,11 @@ impl Default for CompactParams {
             pull: 0.05,
             max_steps: 20_000,
             resolve_passes: 50,
-            target_contacts: 0.0,
-            densify_pull: 0.01,
+            closing_gap: 0.024,
+            closing_step: 0.003,
+            closing_sweeps: 800,
+            closing_rounds: 4,
+            gyration_radius: 0.1,
         }
     }
 }
@@ -51,6 +66,12 @@ impl Default for CompactParams {
 /// What compaction did and left.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Compaction {
+    /// Gap closing: fibre pairs chosen to close.
+    pub bonds: usize,
+    /// Gap closing: of those, the pairs closed to touching (the others were dropped).
+    pub bonds_kept: usize,
+    /// Gap closing: sweeps run.
+    pub closing_sweeps: usize,
     /// Pull steps taken.
     pub iterations: usize,
     /// Assemblies at the end (1 for a good tuft).
@@ -66,8 +87,8 @@ pub struct Compaction {
 /// Compacts `fibres` in place.
 pub fn compact(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) -> Compaction {
     let n = fibres.len();
+    let closing = close_gaps(fibres, p);
     let mut iterations = 0;
-    let mut densifying = false;
     loop {
         resolve_overlaps(fibres, p);
         let pairs = touching_pairs(fibres, p.radius, p.touching);
@@ -79,10 +100,11 @@ pub fn compact(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) -> Compactio
             degree[j] += 1;
         }
         let (assemblies, isolated) = (uf.sets(), degree.iter().filter(|&&d| d == 0).count());
-        let connected = assemblies <= 1 && isolated == 0;
-        let dense = 2.0 * pairs.len() as f64 / n.max(1) as f64 >= p.target_contacts;
-        if (connected && dense) || iterations >= p.max_steps {
+        if (assemblies <= 1 && isolated == 0) || iterations >= p.max_steps {
             return Compaction {
+                bonds: closing.bonds,
+                bonds_kept: closing.kept,
+                closing_sweeps: closing.sweeps,
                 iterations,
                 assemblies,
                 isolated,
@@ -91,21 +113,6 @@ pub fn compact(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) -> Compactio
             };
         }
         iterations += 1;
-        densifying |= connected;
-        if densifying {
-            // Draw the whole tuft together, gently, for more contacts.
-            let all: Vec<Vector3<f64>> = fibres.iter().map(|f| centroid(f)).collect();
-            let c = centroid(&all);
-            let cap = 0.25 * p.radius;
-            for (f, fc) in fibres.iter_mut().zip(&all) {
-                let mut shift = -p.densify_pull * (fc - c);
-                if shift.norm() > cap {
-                    shift *= cap / shift.norm();
-                }
-                f.iter_mut().for_each(|q| *q += shift);
-            }
-            continue;
-        }
         // The largest assembly stays; every other fibre moves towards its centroid.
         let big = (0..n).max_by_key(|&i| (uf.set_size(i), std::cmp::Reverse(i))).unwrap_or(0);
         let root = uf.find(big);
@@ -168,4 +175,17 @@ fn max_penetration(fibres: &[Vec<Vector3<f64>>], radius: f64) -> f64 {
         .filter(|&(i, j)| segs[i].fibre != segs[j].fibre)
         .map(|(i, j)| -capsule_gap(segs[i].a, segs[i].b, segs[j].a, segs[j].b, radius, radius).1)
         .fold(0.0, f64::max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn documented_defaults() {
+        let p = CompactParams::default();
+        assert_eq!((p.radius, p.touching, p.pull, p.max_steps, p.resolve_passes), (0.006, 0.0006, 0.05, 20_000, 50));
+        assert_eq!((p.closing_gap, p.closing_step, p.closing_sweeps, p.closing_rounds), (0.024, 0.003, 800, 4));
+        assert_eq!(p.gyration_radius, 0.1);
+    }
 }

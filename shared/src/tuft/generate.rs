@@ -1,11 +1,21 @@
-//! Random placement: start points uniform in the box, first direction von Mises–Fisher around ±x,
-//! each next segment bent by |N(0, σ)| about a random perpendicular axis (crimp); a fibre that
-//! overlaps one already placed is drawn again. Fibres may leave the box (MODEL.md §10's measured
-//! variant: confining 3 mm fibres to a 0.35 mm-thick box would reject almost every draw); the
-//! compaction stage then makes the tuft.
+//! Random placement [R]: a fibre's shape is drawn first (first direction von Mises–Fisher around
+//! ±x, each next segment bent by |N(0, σ)| about a random perpendicular axis: crimp), then it is
+//! placed so that its **x-range lies inside the box's x-range** (its x offset uniform over the
+//! offsets that keep it there) and its **centre of mass's (y, z) is uniform in the box's y–z
+//! cross-section**. A fibre that overlaps itself or one already placed is drawn again.
+//!
+//! Why this box rule: the tuft's x-extent L sets how many tooth columns card it (MODEL.md §3), so
+//! L must be the box's length; a fibre is ~2.3 mm long in x and fits. Confining y and z as well
+//! would reject almost every draw (a 3 mm fibre at κ = 3 spans ~1 mm in y and z against a
+//! 0.35 mm-thick box), so there only the fibre's centre is confined, and its ends form the tuft's
+//! fringe. Measured on tufts 0–2, start points uniform in the box instead leave the x-extent at
+//! 8–9 mm, and confining only x but keeping start points (not centres) in y–z halves the number
+//! of pairs within 2 d_f of each other (≈ 250 against ≈ 530): the gaps that compaction must
+//! close are twice as wide.
 
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 
+use super::close::centre_of_mass;
 use super::{compact, CompactParams, Tuft, TuftError};
 use crate::config::TuftParams;
 use crate::geometry::capsule_gap;
@@ -42,11 +52,11 @@ fn perpendiculars(v: Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (e1, v.cross(&e1).normalize())
 }
 
-fn draw_fibre(rng: &mut Rng, p: &TuftParams) -> Vec<Vector3<f64>> {
-    let b = p.box_mm;
-    let mut at = Vector3::new(rng.range(0.0, b[0]), rng.range(0.0, b[1]), rng.range(0.0, b[2]));
+/// A fibre's shape: its chain of joint points from the origin.
+fn draw_shape(rng: &mut Rng, p: &TuftParams) -> Vec<Vector3<f64>> {
     let sign = if rng.uniform() < 0.5 { 1.0 } else { -1.0 };
     let mut dir = von_mises_fisher(rng, sign * Vector3::x(), p.kappa);
+    let mut at = Vector3::zeros();
     let mut points = Vec::with_capacity(p.segments as usize + 1);
     points.push(at);
     for s in 0..p.segments {
@@ -63,27 +73,65 @@ fn draw_fibre(rng: &mut Rng, p: &TuftParams) -> Vec<Vector3<f64>> {
     points
 }
 
-fn overlaps(fibre: &[Vector3<f64>], placed: &[Vec<Vector3<f64>>], radius: f64) -> bool {
-    placed.iter().any(|other| {
-        fibre.windows(2).any(|a| other.windows(2).any(|b| capsule_gap(a[0], a[1], b[0], b[1], radius, radius).1 < 0.0))
-    })
+/// A drawn fibre placed by the box rule of the module docs, or `None` when its x-extent exceeds
+/// the box's length (then it is drawn again).
+fn draw_fibre(rng: &mut Rng, p: &TuftParams) -> Option<Vec<Vector3<f64>>> {
+    let mut points = draw_shape(rng, p);
+    let b = p.box_mm;
+    let (lo, hi) = points.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, c), q| (a.min(q.x), c.max(q.x)));
+    if hi - lo > b[0] {
+        return None;
+    }
+    let c = centre_of_mass(&points);
+    let shift = Vector3::new(rng.range(-lo, b[0] - hi), rng.range(0.0, b[1]) - c.y, rng.range(0.0, b[2]) - c.z);
+    points.iter_mut().for_each(|q| *q += shift);
+    Some(points)
 }
 
-/// Generates tuft `index` (0-based) of the parameter set: placement, then compaction until the
-/// tuft is one touching assembly. `radius` is the fibre radius and `touching` the touching
-/// tolerance (mm, MODEL.md §8). Bit-for-bit reproducible.
+/// The fibre's bounding box.
+fn bounds(fibre: &[Vector3<f64>]) -> (Vector3<f64>, Vector3<f64>) {
+    fibre.iter().fold((fibre[0], fibre[0]), |(lo, hi), q| (lo.inf(q), hi.sup(q)))
+}
+
+/// Whether `fibre` overlaps itself (non-adjacent segments) or a fibre already placed (whose
+/// bounding boxes are `boxes`).
+fn overlaps(
+    fibre: &[Vector3<f64>],
+    placed: &[Vec<Vector3<f64>>],
+    boxes: &[(Vector3<f64>, Vector3<f64>)],
+    radius: f64,
+) -> bool {
+    let gap = |a: &[Vector3<f64>], b: &[Vector3<f64>]| capsule_gap(a[0], a[1], b[0], b[1], radius, radius).1;
+    let segs: Vec<&[Vector3<f64>]> = fibre.windows(2).collect();
+    let self_overlap = (0..segs.len()).any(|i| (i + 2..segs.len()).any(|j| gap(segs[i], segs[j]) < 0.0));
+    let (lo, hi) = bounds(fibre);
+    let (lo, hi) = (lo.add_scalar(-2.0 * radius), hi.add_scalar(2.0 * radius));
+    self_overlap
+        || placed.iter().zip(boxes).any(|(other, (olo, ohi))| {
+            (0..3).all(|k| lo[k] <= ohi[k] && olo[k] <= hi[k])
+                && segs.iter().any(|a| other.windows(2).any(|b| gap(a, b) < 0.0))
+        })
+}
+
+/// Generates tuft `index` (0-based) of the parameter set: placement, then compaction (gap
+/// closing, then outsiders pulled in) until the tuft is one touching assembly. `radius` is the
+/// fibre radius and `touching` the touching tolerance (mm, MODEL.md §8). Bit-for-bit
+/// reproducible.
 pub fn generate(p: &TuftParams, index: u32, radius: f64, touching: f64) -> Result<Tuft, TuftError> {
     let seed = tuft_seed(p.seed, index);
     let mut rng = Rng::new(seed);
     let mut fibres: Vec<Vec<Vector3<f64>>> = Vec::with_capacity(p.fibres as usize);
+    let mut boxes = Vec::with_capacity(p.fibres as usize);
     for f in 0..p.fibres as usize {
         let fibre = (0..ATTEMPTS)
-            .map(|_| draw_fibre(&mut rng, p))
-            .find(|fib| !overlaps(fib, &fibres, radius))
+            .filter_map(|_| draw_fibre(&mut rng, p))
+            .find(|fib| !overlaps(fib, &fibres, &boxes, radius))
             .ok_or(TuftError::Placement { seed, fibre: f, attempts: ATTEMPTS })?;
+        boxes.push(bounds(&fibre));
         fibres.push(fibre);
     }
-    let params = CompactParams { radius, touching, ..CompactParams::default() };
+    let closing_gap = p.closing_gap_diameters * 2.0 * radius;
+    let params = CompactParams { radius, touching, closing_gap, ..CompactParams::default() };
     let compaction = compact(&mut fibres, &params);
     if compaction.assemblies != 1 || compaction.isolated > 0 {
         return Err(TuftError::NotConnected {
@@ -116,8 +164,12 @@ mod tests {
         let p = TuftParams::default();
         let mut r = Rng::new(9);
         for _ in 0..50 {
-            let f = draw_fibre(&mut r, &p);
+            let Some(f) = draw_fibre(&mut r, &p) else { continue };
             assert_eq!(f.len(), 4);
+            let (lo, hi) = bounds(&f);
+            assert!(lo.x >= -1e-12 && hi.x <= p.box_mm[0] + 1e-12, "x-range {lo} … {hi} leaves the box");
+            let c = centre_of_mass(&f);
+            assert!((0.0..p.box_mm[1]).contains(&c.y) && (-1e-12..p.box_mm[2] + 1e-12).contains(&c.z));
             for w in f.windows(2) {
                 assert!(((w[1] - w[0]).norm() - 1.0).abs() < 1e-12);
             }

@@ -1,6 +1,9 @@
 //! Virtual tufts (MODEL.md §10) [R; the paper's generator is lost]: random crimped chains placed
-//! in a box, then compacted until they form one touching assembly.
+//! in a box (`generate`), then compacted (`close`: near pairs brought to touching by rigid moves
+//! of whole fibres; `compact`: outsiders pulled in) until they form one touching assembly with
+//! several contacts per fibre.
 
+mod close;
 mod compact;
 mod generate;
 
@@ -64,7 +67,7 @@ pub enum TuftError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::CaseConfig;
+    use crate::config::{CaseConfig, TuftParams};
     use crate::evaluate::{largest_assembly, touching_pairs};
     use crate::model::FibreProps;
 
@@ -74,23 +77,38 @@ mod tests {
         generate(&c.tuft, index, f.radius(), c.fidelity.touching_tolerance * f.diameter).unwrap()
     }
 
-    /// MODEL.md §10: the generated tuft is one touching assembly (W = 100 %), bit for bit
-    /// reproducible, with no real overlap, and its fibres keep their segment lengths.
+    /// MODEL.md §10: the generated tuft is one touching assembly (W = 100 %) with several contacts
+    /// per fibre and an x-extent about the box's length, bit for bit reproducible, with no real
+    /// overlap, and its fibres keep their segment lengths.
     #[test]
     fn a_default_tuft_is_one_assembly_reproducibly() {
-        let t = default_tuft(0);
-        assert_eq!(t, default_tuft(0), "same seed, same tuft");
-        assert_ne!(t.fibres, default_tuft(1).fibres);
-        assert_eq!(t.fibres.len(), 200);
-        assert_eq!((t.compaction.assemblies, t.compaction.isolated), (1, 0));
-        assert!(t.compaction.max_penetration < 0.01, "{:?}", t.compaction);
-        let touching = touching_pairs(&t.fibres, t.radius, 0.05 * 2.0 * t.radius);
-        assert_eq!(largest_assembly(200, &touching).len(), 200);
-        for f in &t.fibres {
-            for w in f.windows(2) {
-                assert!(((w[1] - w[0]).norm() - 1.0).abs() < 1e-9);
+        let timed = |i| {
+            let start = std::time::Instant::now();
+            (default_tuft(i), start.elapsed().as_secs_f64())
+        };
+        let ((t0, s0), (t1, s1)) = (timed(0), timed(1));
+        assert_eq!(t0, default_tuft(0), "same seed, same tuft");
+        assert_ne!(t0.fibres, t1.fibres);
+        let box_x = TuftParams::default().box_mm[0];
+        for (i, t, seconds) in [(0, &t0, s0), (1, &t1, s1)] {
+            let c = t.compaction;
+            assert_eq!(t.fibres.len(), 200);
+            assert_eq!((c.assemblies, c.isolated), (1, 0), "tuft {i}: {c:?}");
+            assert!(c.max_penetration < 0.01, "tuft {i}: {c:?}");
+            let touching = touching_pairs(&t.fibres, t.radius, 0.05 * 2.0 * t.radius);
+            assert_eq!(largest_assembly(200, &touching).len(), 200);
+            let per_fibre = 2.0 * touching.len() as f64 / 200.0;
+            assert_eq!(per_fibre, c.contacts_per_fibre);
+            assert!((3.0..=10.0).contains(&per_fibre), "tuft {i}: {per_fibre} contacts per fibre");
+            // No fibre end lies exactly on the box's faces, and compaction moves fibres by a few
+            // diameters at most: L is within a few per cent of the box's length.
+            assert!((0.97 * box_x..=5.5).contains(&t.length()), "tuft {i}: L = {}", t.length());
+            for f in &t.fibres {
+                for w in f.windows(2) {
+                    assert!(((w[1] - w[0]).norm() - 1.0).abs() < 1e-9);
+                }
             }
+            eprintln!("tuft {i}: {c:?}, L = {:.3} mm, {seconds:.2} s", t.length());
         }
-        eprintln!("tuft 0: {:?}, L = {:.2} mm", t.compaction, t.length());
     }
 }

@@ -1,0 +1,124 @@
+//! `tuftsweep case` from the outside: the result's fields, the physical invariants on real
+//! cases, determinism, the layer rule, snapshots and bad input.
+
+use serde_json::Value;
+
+use crate::common::{temp_dir, tuftsweep};
+
+fn case(args: &[&str]) -> Value {
+    let mut all = vec!["case", "--json"];
+    all.extend_from_slice(args);
+    let out = tuftsweep(&all);
+    assert!(out.status.success(), "{all:?}: {}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("one JSON object on stdout")
+}
+
+fn f(v: &Value, path: &[&str]) -> f64 {
+    let mut x = v;
+    for p in path {
+        x = &x[p];
+    }
+    x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
+}
+
+/// The invariants on a carded case: joints hold to 1e-3 l, no overlap deeper than 10 %
+/// of d_f, friction inside its cone (to the solver tolerance), no NaN, gripped points with the
+/// feed and carded points with their tooth (to a few µm), every solve converged.
+fn assert_invariants(v: &Value) {
+    assert_eq!(v["carded"], true, "{v}");
+    assert!(f(v, &["invariants", "joint_separation"]) < 1e-3, "{v}");
+    assert!(f(v, &["invariants", "penetration"]) < 0.1, "{v}");
+    assert!(f(v, &["invariants", "cone_excess"]) < 1e-3, "{v}");
+    assert_eq!(v["invariants"]["non_finite"], false);
+    assert!(f(v, &["invariants", "grip_position_error"]) < 5e-3, "{v}");
+    assert!(f(v, &["invariants", "card_position_error"]) < 1e-2, "{v}");
+    assert_eq!(f(v, &["solver", "not_converged"]), 0.0, "{v}");
+    assert!(f(v, &["solver", "worst_error"]) <= 1e-5 * (1.0 + 1e-9), "{v}");
+    let w = f(v, &["w_percent"]);
+    assert!((0.0..=100.0).contains(&w));
+    assert!(f(v, &["fibres_carded"]) > 0.0, "no fibre was hooked: {v}");
+}
+
+#[test]
+fn a_top_layer_case_holds_the_invariants_and_reports_what_it_did() {
+    let v = case(&["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "50"]);
+    for key in ["w_percent", "carded", "reason", "tooth_columns", "substeps", "fibres_withdrawn", "seconds"] {
+        assert!(v.get(key).is_some(), "missing {key}: {v}");
+    }
+    for key in ["solves", "newton_iterations", "fallbacks", "worst_error"] {
+        assert!(v["solver"].get(key).is_some(), "missing solver.{key}");
+    }
+    for key in ["detect", "assemble", "solve", "integrate", "evaluate"] {
+        assert!(v["stages"].get(key).is_some(), "missing stages.{key}");
+    }
+    assert_eq!(v["reason"], "all_columns");
+    assert!(f(&v, &["tooth_columns"]) >= 1.0);
+    assert_invariants(&v);
+}
+
+#[test]
+fn a_low_layer_at_a_wide_gauge_holds_the_invariants() {
+    assert_invariants(&case(&["--speed", "900", "--gauge", "12", "--tuft", "1", "--layer", "20"]));
+}
+
+/// The same case twice gives the same output, timings aside.
+#[test]
+fn a_case_is_deterministic() {
+    let strip = |mut v: Value| {
+        let o = v.as_object_mut().unwrap();
+        o.remove("seconds");
+        o.remove("stages");
+        v
+    };
+    let args = ["--speed", "600", "--gauge", "8", "--tuft", "2", "--layer", "40"];
+    assert_eq!(strip(case(&args)), strip(case(&args)));
+}
+
+/// MODEL.md §9: the layer z = 0.32 mm (16 of 50) is not carded at 14 and 16 thou and needs no
+/// dynamics; at 8 and 12 thou it is carded; the top layer is carded at 16 thou.
+#[test]
+fn the_layer_rule() {
+    for gauge in ["14", "16"] {
+        let v = case(&["--gauge", gauge, "--layer", "16"]);
+        assert_eq!((v["carded"].clone(), v["reason"].clone()), (Value::Bool(false), "below_gauge".into()), "{gauge}");
+        assert_eq!(f(&v, &["substeps"]), 0.0);
+        assert!(f(&v, &["w_percent"]) > 99.0, "the generated tuft is one assembly: {v}");
+    }
+    for gauge in ["8", "12"] {
+        let v = case(&["--gauge", gauge, "--layer", "16"]);
+        assert_eq!(v["carded"], true, "{gauge} thou: {v}");
+    }
+    assert_eq!(case(&["--gauge", "16", "--layer", "50"])["carded"], true);
+}
+
+#[test]
+fn a_snapshot_is_an_svg_with_a_frame_per_tooth_step() {
+    let d = temp_dir("snapshot");
+    let svg = d.join("case.svg");
+    let v = case(&["--layer", "50", "--snapshot", svg.to_str().unwrap()]);
+    let text = std::fs::read_to_string(&svg).expect("snapshot written");
+    assert!(text.contains("<svg"));
+    let frames = text.matches("class=\"frame\"").count();
+    assert_eq!(frames as f64, f(&v, &["tooth_columns"]) + 1.0, "a frame per tooth step and the start");
+    assert!(text.matches("<polyline").count() >= 200 * frames);
+    assert!(text.contains("W = "));
+}
+
+#[test]
+fn bad_input_names_the_problem_and_exits_2() {
+    let d = temp_dir("case-bad");
+    let cfg = d.join("bad.toml");
+    std::fs::write(&cfg, "[machine]\ntaker_in_speed_rpm = 700\nbogus = 1\n").unwrap();
+    let out = tuftsweep(&["case", "--layer", "50", "--config", cfg.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.toml") && err.contains("bogus"), "{err}");
+
+    let out = tuftsweep(&["case", "--layer", "50", "--speed", "-5"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("taker_in_speed_rpm"));
+
+    let out = tuftsweep(&["case", "--layer", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--layer"));
+}
