@@ -61,6 +61,15 @@ fn a_low_layer_at_a_wide_gauge_holds_the_invariants() {
     assert_invariants(&case(&["--speed", "900", "--gauge", "12", "--tuft", "1", "--layer", "20"]));
 }
 
+/// A configuration with one sub-step per tooth step: for tests of what does not depend on the
+/// dynamics' accuracy (the layer rule, the snapshot's shape).
+fn coarse_config(tag: &str) -> String {
+    let d = temp_dir(tag);
+    let p = d.join("coarse.toml");
+    std::fs::write(&p, "[fidelity]\nsubsteps = 1\n").unwrap();
+    p.to_str().unwrap().to_owned()
+}
+
 /// The same case twice gives the same output, timings aside.
 #[test]
 fn a_case_is_deterministic() {
@@ -70,7 +79,7 @@ fn a_case_is_deterministic() {
         o.remove("stages");
         v
     };
-    let args = ["--speed", "600", "--gauge", "8", "--tuft", "2", "--layer", "40"];
+    let args = ["--speed", "600", "--gauge", "8", "--tuft", "2", "--layer", "12"];
     assert_eq!(strip(case(&args)), strip(case(&args)));
 }
 
@@ -78,24 +87,26 @@ fn a_case_is_deterministic() {
 /// dynamics; at 8 and 12 thou it is carded; the top layer is carded at 16 thou.
 #[test]
 fn the_layer_rule() {
+    let cfg = coarse_config("layer-rule");
     for gauge in ["14", "16"] {
-        let v = case(&["--gauge", gauge, "--layer", "16"]);
+        let v = case(&["--gauge", gauge, "--layer", "16", "--config", &cfg]);
         assert_eq!((v["carded"].clone(), v["reason"].clone()), (Value::Bool(false), "below_gauge".into()), "{gauge}");
         assert_eq!(f(&v, &["substeps"]), 0.0);
         assert!(f(&v, &["w_percent"]) > 99.0, "the generated tuft is one assembly: {v}");
     }
     for gauge in ["8", "12"] {
-        let v = case(&["--gauge", gauge, "--layer", "16"]);
+        let v = case(&["--gauge", gauge, "--layer", "16", "--config", &cfg]);
         assert_eq!(v["carded"], true, "{gauge} thou: {v}");
     }
-    assert_eq!(case(&["--gauge", "16", "--layer", "50"])["carded"], true);
+    assert_eq!(case(&["--gauge", "16", "--layer", "50", "--config", &cfg])["carded"], true);
 }
 
 #[test]
 fn a_snapshot_is_an_svg_with_a_frame_per_tooth_step() {
     let d = temp_dir("snapshot");
     let svg = d.join("case.svg");
-    let v = case(&["--layer", "50", "--snapshot", svg.to_str().unwrap()]);
+    let cfg = coarse_config("snapshot-cfg");
+    let v = case(&["--layer", "50", "--config", &cfg, "--snapshot", svg.to_str().unwrap()]);
     let text = std::fs::read_to_string(&svg).expect("snapshot written");
     assert!(text.contains("<svg"));
     let frames = text.matches("class=\"frame\"").count();

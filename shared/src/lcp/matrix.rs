@@ -134,6 +134,29 @@ impl CscMatrix {
         Some(Self { nrows, ncols, col_ptr, row_idx, values })
     }
 
+    /// From compressed-column arrays; `None` unless `col_ptr` has `ncols + 1` non-decreasing
+    /// entries ending at `row_idx.len() == values.len()` and each column's rows are strictly
+    /// increasing and below `nrows`.
+    pub fn from_parts(
+        nrows: usize,
+        ncols: usize,
+        col_ptr: Vec<usize>,
+        row_idx: Vec<usize>,
+        values: Vec<Real>,
+    ) -> Option<Self> {
+        let ok = col_ptr.len() == ncols + 1
+            && col_ptr.first() == Some(&0)
+            && col_ptr.last() == Some(&row_idx.len())
+            && row_idx.len() == values.len()
+            && col_ptr.windows(2).all(|w| {
+                w[0] <= w[1] && {
+                    let rows = &row_idx[w[0]..w[1]];
+                    rows.windows(2).all(|r| r[0] < r[1]) && rows.last().is_none_or(|&r| r < nrows)
+                }
+            });
+        ok.then_some(Self { nrows, ncols, col_ptr, row_idx, values })
+    }
+
     /// Converts a dense matrix, keeping only the non-zero entries.
     pub fn from_dense(d: &DenseMatrix) -> Self {
         let mut t = Vec::new();

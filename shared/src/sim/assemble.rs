@@ -36,6 +36,9 @@ pub struct ContactRows {
     pub gap: f64,
     /// Friction coefficient.
     pub mu: f64,
+    /// ½ n·(ω₁×(ω₁×r₁) − ω₀×(ω₀×r₀)), mm/ms²: the normal gap's second-order change per step², so
+    /// that h × this, added to the normal row, accounts for the contact points' curved paths.
+    pub curvature: f64,
 }
 
 /// Two unit vectors perpendicular to `n` and each other; the first is n × `hint` when that is
@@ -76,11 +79,13 @@ impl ContactRows {
             rows[1].push(row(&r1, &t, 1.0));
         };
         push(n);
+        let centripetal = |st: &SegmentState, r: &Vector3<f64>| st.w.cross(&st.w.cross(r));
+        let curvature = 0.5 * n.dot(&(centripetal(s[1], &r1) - centripetal(s[0], &r0)));
         for k in 0..directions {
             let th = std::f64::consts::TAU * k as f64 / directions as f64;
             push(th.cos() * t1 + th.sin() * t2);
         }
-        Self { fibre, segment, rows, normal: n, gap, mu }
+        Self { fibre, segment, rows, normal: n, gap, mu, curvature }
     }
 
     /// Unknowns of this contact's block.
@@ -119,6 +124,10 @@ pub struct FibreTerms<'a> {
 }
 
 /// The LCP of the contacts `set` (indices into `contacts`); `offsets[c]` is contact c's φ̃ / h.
+///
+/// Built column by column: the column of row k of contact c holds W's entries from the (at most
+/// two) fibres of c, i.e. the rows of every contact on those fibres, and the cone's E, μ and −1
+/// entries. A · rowᵀ is computed once per contact side and row.
 pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, offsets: &[f64]) -> Lcp {
     let bs: Vec<usize> = set.iter().map(|&c| contacts[c].block()).collect();
     let mut start = Vec::with_capacity(set.len());
@@ -127,7 +136,7 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
         start.push(n);
         n += b;
     }
-    // (fibre, local contact, side) for every dynamic side, grouped by fibre.
+    // Per fibre, the (local contact, side) pairs on it, in contact order.
     let mut sides: Vec<(usize, usize, usize)> = Vec::with_capacity(2 * set.len());
     for (lc, &c) in set.iter().enumerate() {
         for side in 0..2 {
@@ -138,62 +147,86 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
         }
     }
     sides.sort_unstable();
-    let mut trip: Vec<(usize, usize, f64)> = Vec::new();
-    let mut y: Vec<f64> = Vec::new();
+    let mut group_of: std::collections::BTreeMap<usize, (usize, usize)> = std::collections::BTreeMap::new();
     let mut i = 0;
     while i < sides.len() {
-        let fib = sides[i].0;
         let mut j = i;
-        while j < sides.len() && sides[j].0 == fib {
+        while j < sides.len() && sides[j].0 == sides[i].0 {
             j += 1;
         }
-        let a = &f.dynamics[fib].a;
-        let group = &sides[i..j];
-        for &(_, lb, sb) in group {
-            let cb = &contacts[set[lb]];
-            let ob = 6 * cb.segment[sb];
-            for (kb, rb) in cb.rows[sb].iter().enumerate() {
-                // y = A · row_b (the row lives in segment block ob).
-                y.clear();
-                y.resize(a.nrows(), 0.0);
-                for (x, v) in rb.iter().enumerate() {
-                    for (yi, ai) in y.iter_mut().zip(a.column(ob + x).iter()) {
-                        *yi += v * ai;
+        group_of.insert(sides[i].0, (i, j));
+        i = j;
+    }
+    let mut col_ptr = Vec::with_capacity(n + 1);
+    col_ptr.push(0);
+    let mut row_idx: Vec<usize> = Vec::new();
+    let mut values: Vec<f64> = Vec::new();
+    let mut col: Vec<(usize, f64)> = Vec::new();
+    let mut y: Vec<f64> = Vec::new();
+    for (lb, &c) in set.iter().enumerate() {
+        let cb = &contacts[c];
+        let nd = cb.rows[0].len() - 1;
+        let (o, g) = (start[lb], start[lb] + nd + 1);
+        for kb in 0..=nd + 1 {
+            col.clear();
+            if kb <= nd {
+                for sb in 0..2 {
+                    let fib = cb.fibre[sb];
+                    let Some(&(g0, g1)) = group_of.get(&fib) else { continue };
+                    let a = &f.dynamics[fib].a;
+                    let ob = 6 * cb.segment[sb];
+                    // y = A · row (the row lives in segment block ob).
+                    y.clear();
+                    y.resize(a.nrows(), 0.0);
+                    for (x, v) in cb.rows[sb][kb].iter().enumerate() {
+                        for (yi, ai) in y.iter_mut().zip(a.column(ob + x).iter()) {
+                            *yi += v * ai;
+                        }
                     }
-                }
-                for &(_, la, sa) in group {
-                    let ca = &contacts[set[la]];
-                    let oa = 6 * ca.segment[sa];
-                    for (ka, ra) in ca.rows[sa].iter().enumerate() {
-                        let v: f64 = (0..6).map(|i| ra[i] * y[oa + i]).sum();
-                        if v != 0.0 {
-                            trip.push((start[la] + ka, start[lb] + kb, v));
+                    for &(_, la, sa) in &sides[g0..g1] {
+                        let ca = &contacts[set[la]];
+                        let oa = 6 * ca.segment[sa];
+                        for (ka, ra) in ca.rows[sa].iter().enumerate() {
+                            let v: f64 = (0..6).map(|i| ra[i] * y[oa + i]).sum();
+                            if v != 0.0 {
+                                col.push((start[la] + ka, v));
+                            }
                         }
                     }
                 }
+                // The cone: μ in row γ of the normal column, −1 in row γ of each friction column.
+                col.push((g, if kb == 0 { cb.mu } else { -1.0 }));
+            } else {
+                // γ's column: E, a 1 in each friction row.
+                col.extend((1..=nd).map(|k| (o + k, 1.0)));
             }
+            col.sort_unstable_by_key(|e| e.0);
+            for &(r, v) in col.iter() {
+                if row_idx.len() > *col_ptr.last().unwrap_or(&0) && row_idx.last() == Some(&r) {
+                    if let Some(x) = values.last_mut() {
+                        *x += v;
+                    }
+                } else {
+                    row_idx.push(r);
+                    values.push(v);
+                }
+            }
+            col_ptr.push(row_idx.len());
         }
-        i = j;
     }
     let mut q = vec![0.0; n];
     for (lc, &c) in set.iter().enumerate() {
         let ct = &contacts[c];
         let nu = [&f.dynamics[ct.fibre[0]].v_free, &f.dynamics[ct.fibre[1]].v_free];
         let o = start[lc];
-        let nd = ct.rows[0].len() - 1;
-        for k in 0..=nd {
-            q[o + k] = ct.row_velocity(k, nu);
+        for (k, qk) in q[o..o + ct.rows[0].len()].iter_mut().enumerate() {
+            *qk = ct.row_velocity(k, nu);
         }
         q[o] += offsets[c];
-        let g = o + nd + 1;
-        trip.push((g, o, ct.mu));
-        for k in 1..=nd {
-            trip.push((o + k, g, 1.0));
-            trip.push((g, o + k, -1.0));
-        }
     }
-    // Indices are in range by construction and entries finite (checked at the stage boundary).
-    let m = CscMatrix::from_triplets(n, n, &trip).unwrap_or_else(|| unreachable!("contact LCP indices out of range"));
+    // Rows are sorted and in range by construction; entries finite (checked at the stage boundary).
+    let m = CscMatrix::from_parts(n, n, col_ptr, row_idx, values)
+        .unwrap_or_else(|| unreachable!("contact LCP columns are malformed"));
     Lcp::new(Matrix::Sparse(m), q)
         .and_then(|l| l.with_blocks(bs))
         .unwrap_or_else(|e| unreachable!("contact LCP is malformed: {e}"))
@@ -216,5 +249,81 @@ pub fn accumulate(contacts: &[ContactRows], set: &[usize], z: &[f64], p: &mut [D
             }
         }
         o += ct.block();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::DMatrix;
+
+    use super::*;
+    use crate::sim::chain::{chain_dynamics, segments_from_points, SegmentInertia};
+
+    /// The column-by-column assembly equals W = J A Jᵀ formed densely, with the cone's entries,
+    /// for contacts sharing fibres (and one contact between the same two fibres twice).
+    #[test]
+    fn assembly_equals_dense_delassus() {
+        let m = SegmentInertia { mass: 0.156, inertia_perp: 0.013, length: 1.0 };
+        let chain = |y: f64, z: f64| {
+            let pts: Vec<Vector3<f64>> =
+                (0..4).map(|k| Vector3::new(f64::from(k), y + 0.1 * f64::from(k), z)).collect();
+            segments_from_points(&pts, Vector3::new(1.0, 0.0, 0.0))
+        };
+        let fibres = [chain(0.0, 0.0), chain(0.012, 0.0), chain(-0.012, 0.01)];
+        let dynamics: Vec<ChainDynamics> = fibres.iter().map(|f| chain_dynamics(f, &m, None, 0.02, 0.2, 0.0)).collect();
+        let dynamic = [true, false, true];
+        let mk = |fa: usize, sa: usize, fb: usize, sb: usize, n: Vector3<f64>| {
+            let (a, b) = (&fibres[fa][sa], &fibres[fb][sb]);
+            ContactRows::new([fa, fb], [sa, sb], [a, b], [a.centre, b.centre], n.normalize(), 0.001, 0.3, 4)
+        };
+        let contacts = vec![
+            mk(0, 0, 1, 0, Vector3::new(0.0, 1.0, 0.0)),
+            mk(0, 2, 2, 1, Vector3::new(0.0, -1.0, 0.5)),
+            mk(2, 0, 1, 2, Vector3::new(0.0, 1.0, 1.0)),
+            mk(0, 1, 2, 2, Vector3::new(0.2, -1.0, 0.0)),
+        ];
+        let set = [0, 1, 2, 3];
+        let offsets = [0.1, 0.2, 0.3, 0.4];
+        let terms = FibreTerms { dynamics: &dynamics, dynamic: &dynamic };
+        let lcp = assemble(&contacts, &set, &terms, &offsets);
+        let n = 24;
+        assert_eq!(lcp.n(), n);
+        // Dense J (rows × 3 fibres × 18) and block-diagonal A.
+        let mut j = DMatrix::<f64>::zeros(20, 54);
+        for (c, ct) in contacts.iter().enumerate() {
+            for side in 0..2 {
+                for (k, r) in ct.rows[side].iter().enumerate() {
+                    for x in 0..6 {
+                        j[(5 * c + k, 18 * ct.fibre[side] + 6 * ct.segment[side] + x)] += r[x];
+                    }
+                }
+            }
+        }
+        let mut a = DMatrix::<f64>::zeros(54, 54);
+        for f in 0..3 {
+            if dynamic[f] {
+                a.view_mut((18 * f, 18 * f), (18, 18)).copy_from(&dynamics[f].a);
+            }
+        }
+        let w = &j * a * j.transpose();
+        for c in 0..4 {
+            for d in 0..4 {
+                for k in 0..5 {
+                    for l in 0..5 {
+                        let (got, want) = (lcp.m.get(6 * c + k, 6 * d + l), w[(5 * c + k, 5 * d + l)]);
+                        assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{c}{k} {d}{l}: {got} vs {want}");
+                    }
+                }
+            }
+            let (o, g) = (6 * c, 6 * c + 5);
+            assert_eq!(lcp.m.get(g, o), 0.3);
+            for k in 1..5 {
+                assert_eq!((lcp.m.get(o + k, g), lcp.m.get(g, o + k)), (1.0, -1.0));
+            }
+            assert_eq!(lcp.m.get(g, g), 0.0);
+        }
+        assert!(
+            (lcp.q[6] - (contacts[1].row_velocity(0, [&dynamics[0].v_free, &dynamics[2].v_free]) + 0.2)).abs() < 1e-12
+        );
     }
 }

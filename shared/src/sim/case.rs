@@ -107,9 +107,9 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         solver: cfg.solver.options(),
         split_islands: r.split_islands,
         skip_static_islands: r.skip_static_islands,
-        max_rounds: 4,
+        max_rounds: 10,
         max_rotation: 0.03,
-        max_splits: 32,
+        max_splits: 64,
         anchor_compliance: 0.01,
     }
 }
@@ -153,7 +153,18 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
             invariants: Invariants::default(),
             stages: StageTimes::default(),
             seconds: start.elapsed().as_secs_f64(),
-            frames: Vec::new(),
+            // The tuft as generated, when a picture was asked for.
+            frames: if record_frames {
+                vec![Frame {
+                    tooth_step: 0,
+                    time_ms: 0.0,
+                    fibres: tuft.fibres.iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect()).collect(),
+                    roles: vec!["free"; tuft.fibres.len()],
+                    teeth: Vec::new(),
+                }]
+            } else {
+                Vec::new()
+            },
         }
     };
     let (lx, columns) = match t.layer(layer, length) {

@@ -220,7 +220,12 @@ pub fn chain_dynamics(
         g.fixed_view_mut::<3, 3>(o, 6 * (k + 1)).copy_from(&(-Matrix3::identity()));
         g.fixed_view_mut::<3, 3>(o, 6 * (k + 1) + 3).copy_from(&skew(&r2));
         let c = (segs[k].centre + r1) - (segs[k + 1].centre + r2);
-        b.fixed_rows_mut::<3>(o).copy_from(&(-gain * c));
+        // A point at lever r on a segment turning at ω moves h(v + ω×r) + ½h² ω×(ω×r) in a step:
+        // the second-order term, with the step's starting ω, is fed forward so that rotating
+        // joints do not drift apart by r θ²/2 a step.
+        let (w1, w2) = (segs[k].w, segs[k + 1].w);
+        let curve = 0.5 * h * (w1.cross(&w1.cross(&r1)) - w2.cross(&w2.cross(&r2)));
+        b.fixed_rows_mut::<3>(o).copy_from(&(-gain * c - curve));
     }
     if let Some(an) = anchor {
         let o = 3 * joints;
@@ -230,17 +235,28 @@ pub fn chain_dynamics(
         g.fixed_view_mut::<3, 3>(o, 6 * s + 3).copy_from(&(-skew(&r)));
         b.fixed_rows_mut::<3>(o).copy_from(&((an.target - an.position(segs)) / h));
     }
-    let gm = &g * &minv;
-    let mut s = &gm * g.transpose();
+    // Stage 1, the joints, exactly: A_j = M⁻¹ − M⁻¹G_jᵀ S_j⁻¹ G_j M⁻¹ (G_j A_j = 0).
+    let jr = 3 * joints;
+    let (gj, bj) = (g.rows(0, jr).into_owned(), b.rows(0, jr).into_owned());
+    let gm = &gj * &minv;
+    // S_j is SPD: every row block moves a segment's translation, whose inverse mass is 1/m.
+    let Some(chol) = (&gm * gj.transpose()).cholesky() else { return ChainDynamics { a: minv, v_free: nu } };
+    let mut v_free = &nu + gm.transpose() * chol.solve(&(bj - &gj * &nu));
+    let mut a = &minv - gm.transpose() * chol.solve(&gm);
+    // Stage 2, the anchor, on the jointed chain and with its compliance: the joints stay exact
+    // whatever the anchor does (A = A_j − A_j G_aᵀ S_a⁻¹ G_a A_j keeps G_j A = 0).
     if anchor.is_some() {
-        for i in 3 * joints..rows {
-            s[(i, i)] += anchor_compliance / m.mass;
+        let (ga, ba) = (g.rows(jr, 3).into_owned(), b.rows(jr, 3).into_owned());
+        let ag = &a * ga.transpose();
+        let mut sa = &ga * &ag;
+        for i in 0..3 {
+            sa[(i, i)] += anchor_compliance / m.mass;
+        }
+        if let Some(ca) = sa.cholesky() {
+            v_free += &ag * ca.solve(&(ba - &ga * &v_free));
+            a -= &ag * ca.solve(&ag.transpose());
         }
     }
-    // S is SPD: every row block moves a segment's translation, whose inverse mass is 1/m.
-    let Some(chol) = s.cholesky() else { return ChainDynamics { a: minv, v_free: nu } };
-    let v_free = &nu + gm.transpose() * chol.solve(&(b - &g * &nu));
-    let a = &minv - gm.transpose() * chol.solve(&gm);
     ChainDynamics { a, v_free }
 }
 

@@ -60,7 +60,7 @@ pub struct SceneParams {
     pub split_islands: bool,
     /// Skip islands that z = 0 solves.
     pub skip_static_islands: bool,
-    /// Contact-set rounds at most per sub-step [4, R].
+    /// Contact-set rounds at most per step [10, R].
     pub max_rounds: usize,
     /// Largest rotation of a segment in one step, rad [0.03, R]: a sub-step is split into equal
     /// steps so that no segment turns more than this (the linearised contact and joint rows are
@@ -98,8 +98,10 @@ pub struct Scene {
     pub times: StageTimes,
     /// The current step's length, ms (the sub-step, or a part of it).
     h: f64,
-    /// Steps taken (sub-steps and their parts).
+    /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
+    /// Steps taken again, split finer, because the solve made a segment turn too far.
+    pub retried: u32,
 }
 
 fn lap(t: &mut Instant) -> f64 {
@@ -129,6 +131,7 @@ impl Scene {
             times: StageTimes::default(),
             h: 0.0,
             steps: 0,
+            retried: 0,
         }
     }
 
@@ -153,27 +156,50 @@ impl Scene {
         }
         let by_rotation = w_max * p.h / p.max_rotation;
         let by_margin = if p.margin > 0.0 { 2.0 * v_max * p.h / p.margin } else { 1.0 };
-        let k = (by_rotation.max(by_margin).ceil() as u32).clamp(1, p.max_splits.max(1));
-        self.h = p.h / f64::from(k);
-        for _ in 0..k {
-            self.step_once();
+        let max_splits = p.max_splits.max(1);
+        let mut k = (by_rotation.max(by_margin).ceil() as u32).clamp(1, max_splits);
+        let (h_sub, max_rotation) = (p.h, p.max_rotation);
+        let mut done = 0.0;
+        // A step that the solve itself set spinning faster than twice the limit (a fibre jerked by
+        // a tooth) is taken again, split finer, from the saved state.
+        while done < h_sub * (1.0 - 1e-9) {
+            self.h = (h_sub / f64::from(k)).min(h_sub - done);
+            let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
+            let (time, invariants, solver) = (self.time, self.invariants, self.solver);
+            let turned = self.step_once();
+            if turned > 2.0 * max_rotation && k < max_splits {
+                (self.fibres, self.roles, self.warm, self.ever_carded) = saved;
+                (self.time, self.invariants, self.solver) = (time, invariants, solver);
+                self.retried += 1;
+                k = ((f64::from(k) * turned / max_rotation).ceil() as u32).clamp(k + 1, max_splits);
+                continue;
+            }
+            done += self.h;
         }
     }
 
-    fn step_once(&mut self) {
+    /// One step of length `self.h`; returns the largest rotation of a segment in it, rad.
+    fn step_once(&mut self) -> f64 {
         self.steps += 1;
         let mut clock = Instant::now();
         self.classify();
         self.times.classify += lap(&mut clock);
         let mut dynamics = self.dynamics();
         self.times.dynamics += lap(&mut clock);
-        let candidates = self.detect(&dynamics);
+        let moving = self.moving(&dynamics.iter().map(|d| &d.v_free).collect::<Vec<_>>());
+        let candidates = self.detect(&moving, &vec![false; moving.len()]);
         self.times.detect += lap(&mut clock);
-        // `solve` times its own assemble and solve parts.
-        let nu = self.solve(&mut dynamics, &candidates);
+        // `solve` times its own detect (of fibres set moving by a solve), assemble and solve parts.
+        let nu = self.solve(&mut dynamics, candidates, moving);
         let _ = lap(&mut clock);
+        let turned = nu
+            .iter()
+            .flat_map(|v| v.as_slice().chunks(6).map(|c| Vector3::new(c[3], c[4], c[5]).norm()))
+            .fold(0.0, f64::max)
+            * self.h;
         self.integrate(&nu);
         self.times.integrate += lap(&mut clock);
+        turned
     }
 
     /// Roles at the start of the sub-step, then hooking by the teeth's paths over it.
@@ -277,21 +303,24 @@ impl Scene {
         }
     }
 
-    /// Candidate contacts within the margin, with rows, for pairs where some fibre moves relative
-    /// to the feed. Records the deepest overlap seen.
-    fn detect(&mut self, dynamics: &[ChainDynamics]) -> Vec<ContactRows> {
-        let p = &self.params;
-        let l = p.inertia.length;
-        let feed = Vector3::new(p.feed_speed, 0.0, 0.0);
-        let moving: Vec<bool> = dynamics
-            .iter()
-            .map(|d| {
-                d.v_free.as_slice().chunks(6).any(|c| {
+    /// Which fibres move relative to the feed with velocities `nu`.
+    fn moving(&self, nu: &[&DVector<f64>]) -> Vec<bool> {
+        let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
+        nu.iter()
+            .map(|v| {
+                v.as_slice().chunks(6).any(|c| {
                     (Vector3::new(c[0], c[1], c[2]) - feed).norm() > 1e-9
                         || Vector3::new(c[3], c[4], c[5]).norm() > 1e-9
                 })
             })
-            .collect();
+            .collect()
+    }
+
+    /// Candidate contacts within the margin, with rows, for the pairs with a fibre in `mask` and
+    /// none in `skip` (pairs already found). Records the deepest overlap seen.
+    fn detect(&mut self, mask: &[bool], skip: &[bool]) -> Vec<ContactRows> {
+        let p = &self.params;
+        let l = p.inertia.length;
         let segs: Vec<Segment> = self
             .fibres
             .iter()
@@ -305,10 +334,13 @@ impl Scene {
             .collect();
         let mut out = Vec::new();
         let mut deepest = 0.0_f64;
-        let active: Vec<bool> = segs.iter().map(|s| moving[s.fibre as usize]).collect();
+        let active: Vec<bool> = segs.iter().map(|s| mask[s.fibre as usize]).collect();
         for (i, j) in candidate_pairs_of(&segs, &active, p.radius + 0.5 * p.margin, l) {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
+            if skip[fi] || skip[fj] {
+                continue;
+            }
             let (cp, gap) = capsule_gap(si.a, si.b, sj.a, sj.b, p.radius, p.radius);
             deepest = deepest.max(-gap);
             if gap > p.margin {
@@ -325,20 +357,26 @@ impl Scene {
     }
 
     /// The contact LCPs in rounds; returns every fibre's new velocity.
-    fn solve(&mut self, dynamics: &mut [ChainDynamics], cands: &[ContactRows]) -> Vec<DVector<f64>> {
+    fn solve(
+        &mut self,
+        dynamics: &mut [ChainDynamics],
+        mut cands: Vec<ContactRows>,
+        mut moving: Vec<bool>,
+    ) -> Vec<DVector<f64>> {
         let mut p = self.params.clone();
         p.h = self.h;
         let dynamic: Vec<bool> = self.roles.iter().map(|r| !matches!(r, Role::Held)).collect();
-        let offsets: Vec<f64> =
-            cands.iter().map(|c| normal_offset(c.gap, p.h, p.allowed_overlap, p.contact_correction)).collect();
+        let offset =
+            |c: &ContactRows| normal_offset(c.gap, p.h, p.allowed_overlap, p.contact_correction) + p.h * c.curvature;
+        let mut offsets: Vec<f64> = cands.iter().map(offset).collect();
         let key = |c: &ContactRows| [c.fibre[0], c.segment[0], c.fibre[1], c.segment[1]];
-        let closing = |c: usize, nu: &[&DVector<f64>]| {
-            let ct = &cands[c];
-            ct.row_velocity(0, [nu[ct.fibre[0]], nu[ct.fibre[1]]]) + offsets[c] < -1e-9
+        let closing = |ct: &ContactRows, off: f64, nu: &[&DVector<f64>]| {
+            ct.row_velocity(0, [nu[ct.fibre[0]], nu[ct.fibre[1]]]) + off < -1e-9
         };
         let free: Vec<&DVector<f64>> = dynamics.iter().map(|d| &d.v_free).collect();
-        let mut active: Vec<bool> =
-            (0..cands.len()).map(|c| self.warm.contains_key(&key(&cands[c])) || closing(c, &free)).collect();
+        let mut active: Vec<bool> = (0..cands.len())
+            .map(|c| self.warm.contains_key(&key(&cands[c])) || closing(&cands[c], offsets[c], &free))
+            .collect();
         drop(free);
         let mut z: Vec<Vec<f64>> =
             cands.iter().map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| vec![0.0; c.block()])).collect();
@@ -348,11 +386,11 @@ impl Scene {
             if round == 0 {
                 self.solver.contacts += set.len() as u64;
             }
-            self.ensure_dynamics(dynamics, cands, &set, &dynamic);
+            self.ensure_dynamics(dynamics, &cands, &set, &dynamic);
             let terms = FibreTerms { dynamics, dynamic: &dynamic };
-            for island in islands(cands, &set, &dynamic, self.fibres.len(), p.split_islands) {
+            for island in islands(&cands, &set, &dynamic, self.fibres.len(), p.split_islands) {
                 let mut clock = Instant::now();
-                let lcp = assemble(cands, &island, &terms, &offsets);
+                let lcp = assemble(&cands, &island, &terms, &offsets);
                 self.times.assemble += lap(&mut clock);
                 if p.skip_static_islands && lcp.q.iter().all(|&q| q >= 0.0) {
                     self.solver.skipped_islands += 1;
@@ -374,7 +412,7 @@ impl Scene {
             // Velocities with the impulses of every active contact.
             let mut imp: Vec<DVector<f64>> = dynamics.iter().map(|d| DVector::zeros(d.v_free.len())).collect();
             let flat: Vec<f64> = set.iter().flat_map(|&c| z[c].iter().copied()).collect();
-            accumulate(cands, &set, &flat, &mut imp);
+            accumulate(&cands, &set, &flat, &mut imp);
             for f in 0..nu.len() {
                 nu[f] = if dynamic[f] && dynamics[f].a.nrows() > 0 {
                     &dynamics[f].v_free + &dynamics[f].a * &imp[f]
@@ -383,7 +421,23 @@ impl Scene {
                 };
             }
             let refs: Vec<&DVector<f64>> = nu.iter().collect();
-            let new: Vec<usize> = (0..cands.len()).filter(|&c| !active[c] && closing(c, &refs)).collect();
+            // Fibres a solve set moving bring their own candidate pairs (with fibres still at rest).
+            let now = self.moving(&refs);
+            let fresh: Vec<bool> = now.iter().zip(&moving).map(|(&a, &b)| a && !b).collect();
+            if fresh.iter().any(|&b| b) {
+                let mut clock = Instant::now();
+                let extra = self.detect(&fresh, &moving);
+                self.times.detect += lap(&mut clock);
+                for ct in extra {
+                    offsets.push(offset(&ct));
+                    z.push(vec![0.0; ct.block()]);
+                    active.push(false);
+                    cands.push(ct);
+                }
+                moving = now;
+            }
+            let new: Vec<usize> =
+                (0..cands.len()).filter(|&c| !active[c] && closing(&cands[c], offsets[c], &refs)).collect();
             if new.is_empty() {
                 break;
             }
