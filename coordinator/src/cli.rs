@@ -55,8 +55,8 @@ enum Command {
         /// Tuft index τ (0-based, below tuft.tufts).
         #[arg(long, default_value_t = 0)]
         tuft: u32,
-        /// Layer k (1 = next to the feed plate, machine.layers = the surface).
-        #[arg(long)]
+        /// Layer k (1 = next to the feed plate, machine.layers = the surface, carded at every gauge).
+        #[arg(long, default_value_t = 50)]
         layer: u32,
         /// A configuration file (TOML); the defaults otherwise.
         #[arg(long)]
