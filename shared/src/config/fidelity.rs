@@ -15,13 +15,16 @@ pub struct SolverParams {
     pub method: Method,
     /// FB Newton iterations at most per solve [100].
     pub max_newton_iterations: u32,
-    /// PGS warm-up sweeps at most [3000] (0: Newton first).
+    /// PGS warm-up sweeps at most [10 000] (0: Newton first).
     pub pgs_warmup: u32,
-    /// The warm-up goes on while PGS's error falls at least by this factor a sweep [0.999]. On
-    /// scene LCPs (≈ 5000 unknowns, a tuft's contact network) one FB Newton iteration costs as
-    /// much as hundreds of PGS sweeps (a sparse LU with heavy fill): measured on tuft 0, layer
-    /// 50, 700 rpm, 8 thou, the `lcp bench` policy (0.95, 200 sweeps) spent 91 s in the solver,
-    /// (0.99, 500) 58 s, (0.999, 3000) 11 s, PGS alone 7.8 s; every solve converged.
+    /// The warm-up hands over to Newton once PGS's error falls by less than this factor a sweep,
+    /// averaged over 5 sweeps [1.0: never early — PGS runs to the tolerance, to divergence or to
+    /// `pgs_warmup` sweeps, then Newton and the other fall-backs]. On scene LCPs (≈ 5000 unknowns, a tuft's contact network) one FB
+    /// Newton iteration costs as much as hundreds of PGS sweeps (a sparse LU with heavy fill):
+    /// measured on tuft 0, layer 50, 700 rpm, 8 thou, the `lcp bench` policy (0.95, 200 sweeps)
+    /// spent 91 s in the solver, (0.99, 500) 58 s, (0.999, 3000) 11 s, PGS alone 7.8 s; on layer
+    /// 20, (0.999, 3000) 19.9 s, (0.9999, 10 000) 12.5 s and PGS alone 3.4 s. Every solve
+    /// converged in all of these.
     pub pgs_contraction: f64,
     /// Wall-time limit of one solve, seconds [none].
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -34,8 +37,8 @@ impl Default for SolverParams {
             tolerance: 1e-5,
             method: Method::Auto,
             max_newton_iterations: 100,
-            pgs_warmup: 3000,
-            pgs_contraction: 0.999,
+            pgs_warmup: 10_000,
+            pgs_contraction: 1.0,
             time_limit_s: None,
         }
     }
@@ -52,7 +55,7 @@ impl SolverParams {
             self.max_newton_iterations,
         )?;
         let c = self.pgs_contraction;
-        check(c > 0.0 && c < 1.0, "solver.pgs_contraction", "a number in (0, 1)", c)?;
+        check(c > 0.0 && c <= 1.0, "solver.pgs_contraction", "a number in (0, 1]", c)?;
         if let Some(t) = self.time_limit_s {
             positive(t, "solver.time_limit_s")?;
         }
@@ -64,7 +67,9 @@ impl SolverParams {
         let mut o = SolveOptions { method: self.method, tol: self.tolerance, ..SolveOptions::default() };
         o.newton.max_iter = self.max_newton_iterations as usize;
         o.pgs_warmup = self.pgs_warmup as usize;
-        o.pgs_warmup_contraction = self.pgs_contraction;
+        // 1 means no early hand-over: PGS's error is not monotone, so "while it falls" would stop
+        // it at the first uptick.
+        o.pgs_warmup_contraction = if self.pgs_contraction >= 1.0 { f64::INFINITY } else { self.pgs_contraction };
         o.time_limit = self.time_limit_s;
         o
     }
@@ -151,7 +156,7 @@ mod tests {
         let s = SolverParams::default();
         assert_eq!(
             (s.tolerance, s.method, s.max_newton_iterations, s.pgs_warmup, s.pgs_contraction, s.time_limit_s),
-            (1e-5, Method::Auto, 100, 3000, 0.999, None)
+            (1e-5, Method::Auto, 100, 10_000, 1.0, None)
         );
         let f = Fidelity::default();
         assert_eq!(

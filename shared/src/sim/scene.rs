@@ -62,10 +62,10 @@ pub struct SceneParams {
     pub skip_static_islands: bool,
     /// Contact-set rounds at most per step [10, R].
     pub max_rounds: usize,
-    /// Largest rotation of a segment in one step, rad [0.03, R]: a sub-step is split into equal
-    /// steps so that no segment turns more than this (the linearised contact and joint rows are
-    /// then good to r θ²/2 ≈ 0.02 d_f at a segment's end) and no pair of fibres closes more than
-    /// the contact margin.
+    /// Largest rotation of a segment in one step, rad [0.1, R]: a sub-step is split into equal
+    /// steps so that no segment turns more than this. The joint and contact rows carry the
+    /// second-order (centripetal) term of a turning point's path, so what they miss is third
+    /// order, r θ³/6 ≈ 0.007 d_f at a segment's end.
     pub max_rotation: f64,
     /// Steps at most per sub-step [32].
     pub max_splits: u32,
@@ -98,6 +98,8 @@ pub struct Scene {
     pub times: StageTimes,
     /// The current step's length, ms (the sub-step, or a part of it).
     h: f64,
+    /// The current step's contact margin, mm.
+    margin: f64,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far.
@@ -130,6 +132,7 @@ impl Scene {
             invariants: Invariants::default(),
             times: StageTimes::default(),
             h: 0.0,
+            margin: 0.0,
             steps: 0,
             retried: 0,
         }
@@ -155,15 +158,17 @@ impl Scene {
             v_max = v_max.max((s.v - feed).norm() + 0.5 * l * s.w.norm());
         }
         let by_rotation = w_max * p.h / p.max_rotation;
-        let by_margin = if p.margin > 0.0 { 2.0 * v_max * p.h / p.margin } else { 1.0 };
         let max_splits = p.max_splits.max(1);
-        let mut k = (by_rotation.max(by_margin).ceil() as u32).clamp(1, max_splits);
+        let mut k = (by_rotation.ceil() as u32).clamp(1, max_splits);
         let (h_sub, max_rotation) = (p.h, p.max_rotation);
         let mut done = 0.0;
         // A step that the solve itself set spinning faster than twice the limit (a fibre jerked by
         // a tooth) is taken again, split finer, from the saved state.
         while done < h_sub * (1.0 - 1e-9) {
             self.h = (h_sub / f64::from(k)).min(h_sub - done);
+            // Pairs are looked at within the margin, widened to what two of the fastest points
+            // can close in the step (with a reserve for what the solve adds).
+            self.margin = self.params.margin.max(2.5 * v_max * self.h);
             let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
             let (time, invariants, solver) = (self.time, self.invariants, self.solver);
             let turned = self.step_once();
@@ -335,7 +340,8 @@ impl Scene {
         let mut out = Vec::new();
         let mut deepest = 0.0_f64;
         let active: Vec<bool> = segs.iter().map(|s| mask[s.fibre as usize]).collect();
-        for (i, j) in candidate_pairs_of(&segs, &active, p.radius + 0.5 * p.margin, l) {
+        let margin = self.margin;
+        for (i, j) in candidate_pairs_of(&segs, &active, p.radius + 0.5 * margin, l) {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
             if skip[fi] || skip[fj] {
@@ -343,7 +349,7 @@ impl Scene {
             }
             let (cp, gap) = capsule_gap(si.a, si.b, sj.a, sj.b, p.radius, p.radius);
             deepest = deepest.max(-gap);
-            if gap > p.margin {
+            if gap > margin {
                 continue;
             }
             let n = contact_normal(si.a, si.b, sj.a, sj.b, &cp);
