@@ -79,9 +79,11 @@ impl SolverParams {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Reductions {
-    /// Layers below the gauge need no dynamics [true, P].
+    /// Layers below the gauge need no dynamics [true, P]; off, they run with no tooth column.
     pub skip_unreachable_layers: bool,
-    /// Fibres that left with a tooth and touch nothing leave the contact problem [true, R].
+    /// Fibres that left with a tooth and touch nothing leave the contact problem [true, R]. Not
+    /// wired yet (issue 5): today a pair enters the LCP only when it would close in the step, so
+    /// an isolated withdrawn fibre adds no unknowns, but its segments are still in the broad phase.
     pub drop_withdrawn_fibres: bool,
     /// Contact islands are solved separately [true, C].
     pub split_islands: bool,
@@ -116,6 +118,23 @@ pub struct Fidelity {
     pub baumgarte: f64,
     /// Two fibres touch when some segment pair has gap ≤ this × d_f [0.05, P].
     pub touching_tolerance: f64,
+    /// Largest turn of a segment in one step, rad [0.03, R]: a sub-step is split into equal
+    /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
+    /// Measured on tuft 0, layer 50: 0.1 gave overlaps of 0.56 d_f and 3× the solver time of 0.03.
+    pub max_rotation_rad: f64,
+    /// Steps at most per sub-step [64, R].
+    pub max_splits: u32,
+    /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R]: the
+    /// anchored point yields like a body 100 times a segment's mass, so that two anchored fibres
+    /// pressed together cannot make the contact LCP infeasible.
+    pub anchor_compliance: f64,
+    /// Overlap left uncorrected, as a fraction of d_f [0.01, R].
+    pub allowed_overlap: f64,
+    /// Fraction of a deeper overlap corrected per step [0.8, R].
+    pub overlap_correction: f64,
+    /// Contact-set rounds at most per step [10, R]: pairs that a solve's velocities would close
+    /// join the LCP and it is solved again.
+    pub contact_rounds: u32,
     /// The scene-reduction rules.
     pub reductions: Reductions,
 }
@@ -128,6 +147,12 @@ impl Default for Fidelity {
             contact_margin_mm: 0.1,
             baumgarte: 0.2,
             touching_tolerance: 0.05,
+            max_rotation_rad: 0.03,
+            max_splits: 64,
+            anchor_compliance: 0.01,
+            allowed_overlap: 0.01,
+            overlap_correction: 0.8,
+            contact_rounds: 10,
             reductions: Reductions::default(),
         }
     }
@@ -143,7 +168,16 @@ impl Fidelity {
         check(m.is_finite() && m >= 0.0, "fidelity.contact_margin_mm", "a finite number ≥ 0", m)?;
         let b = self.baumgarte;
         check(b.is_finite() && (0.0..=1.0).contains(&b), "fidelity.baumgarte", "a number in [0, 1]", b)?;
-        positive(self.touching_tolerance, "fidelity.touching_tolerance")
+        positive(self.touching_tolerance, "fidelity.touching_tolerance")?;
+        positive(self.max_rotation_rad, "fidelity.max_rotation_rad")?;
+        check(self.max_splits >= 1, "fidelity.max_splits", "an integer ≥ 1", self.max_splits)?;
+        let a = self.anchor_compliance;
+        check(a.is_finite() && a >= 0.0, "fidelity.anchor_compliance", "a finite number ≥ 0", a)?;
+        let o = self.allowed_overlap;
+        check(o.is_finite() && o >= 0.0, "fidelity.allowed_overlap", "a finite number ≥ 0", o)?;
+        let c = self.overlap_correction;
+        check(c.is_finite() && (0.0..=1.0).contains(&c), "fidelity.overlap_correction", "a number in [0, 1]", c)?;
+        check(self.contact_rounds >= 1, "fidelity.contact_rounds", "an integer ≥ 1", self.contact_rounds)
     }
 }
 
@@ -162,6 +196,17 @@ mod tests {
         assert_eq!(
             (f.substeps, f.friction_directions, f.contact_margin_mm, f.baumgarte, f.touching_tolerance),
             (8, 4, 0.1, 0.2, 0.05)
+        );
+        assert_eq!(
+            (
+                f.max_rotation_rad,
+                f.max_splits,
+                f.anchor_compliance,
+                f.allowed_overlap,
+                f.overlap_correction,
+                f.contact_rounds
+            ),
+            (0.03, 64, 0.01, 0.01, 0.8, 10)
         );
         let r = Reductions::default();
         assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);

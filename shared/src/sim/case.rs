@@ -101,16 +101,16 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         directions: f.friction_directions as usize,
         margin: f.contact_margin_mm,
         baumgarte: f.baumgarte,
-        allowed_overlap: 0.01 * props.diameter,
-        contact_correction: 0.8,
+        allowed_overlap: f.allowed_overlap * props.diameter,
+        contact_correction: f.overlap_correction,
         feed_speed: t.column_advance / tooth_step,
         solver: cfg.solver.options(),
         split_islands: r.split_islands,
         skip_static_islands: r.skip_static_islands,
-        max_rounds: 10,
-        max_rotation: 0.03,
-        max_splits: 64,
-        anchor_compliance: 0.01,
+        max_rounds: f.contact_rounds as usize,
+        max_rotation: f.max_rotation_rad,
+        max_splits: f.max_splits,
+        anchor_compliance: f.anchor_compliance,
     }
 }
 
