@@ -15,7 +15,7 @@
 //! an overlap within `allowed` is kept, not pushed out (pushing out at φ/h injects momentum that
 //! persists); a deeper one is corrected by the fraction `baumgarte` per step [R].
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DMatrix, DVector, Vector3};
 
 use super::chain::{ChainDynamics, SegmentState};
 use crate::lcp::{CscMatrix, Lcp, Matrix};
@@ -125,9 +125,9 @@ pub struct FibreTerms<'a> {
 
 /// The LCP of the contacts `set` (indices into `contacts`); `offsets[c]` is contact c's φ̃ / h.
 ///
-/// Built column by column: the column of row k of contact c holds W's entries from the (at most
-/// two) fibres of c, i.e. the rows of every contact on those fibres, and the cone's E, μ and −1
-/// entries. A · rowᵀ is computed once per contact side and row.
+/// Per fibre, W_f = R_f A_f R_fᵀ over the rows of the contact sides on it (one dense product);
+/// then column by column: the column of row k of contact c holds the entries of its (at most two)
+/// fibres' W_f, and the cone's E, μ and −1 entries.
 pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, offsets: &[f64]) -> Lcp {
     let bs: Vec<usize> = set.iter().map(|&c| contacts[c].block()).collect();
     let mut start = Vec::with_capacity(set.len());
@@ -157,12 +157,35 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
         group_of.insert(sides[i].0, (i, j));
         i = j;
     }
+    // Per fibre, W_f = R_f A_f R_fᵀ over the rows of its contact sides (one dense product per
+    // fibre), and where each side sits in it.
+    let mut blocks: Vec<(usize, usize, DMatrix<f64>)> = Vec::with_capacity(group_of.len());
+    let mut place: Vec<[Option<(usize, usize)>; 2]> = vec![[None, None]; set.len()];
+    for (&fib, &(g0, g1)) in &group_of {
+        let a = &f.dynamics[fib].a;
+        let rows_per: Vec<usize> = sides[g0..g1].iter().map(|&(_, lc, _)| contacts[set[lc]].rows[0].len()).collect();
+        let total: usize = rows_per.iter().sum();
+        let mut r = DMatrix::<f64>::zeros(total, a.nrows());
+        let mut at = 0;
+        for (q, &(_, lc, side)) in sides[g0..g1].iter().enumerate() {
+            let ct = &contacts[set[lc]];
+            let o = 6 * ct.segment[side];
+            for (k, row) in ct.rows[side].iter().enumerate() {
+                for (x, v) in row.iter().enumerate() {
+                    r[(at + k, o + x)] = *v;
+                }
+            }
+            place[lc][side] = Some((blocks.len(), at));
+            at += rows_per[q];
+        }
+        let w = &r * (a * r.transpose());
+        blocks.push((g0, g1, w));
+    }
     let mut col_ptr = Vec::with_capacity(n + 1);
     col_ptr.push(0);
     let mut row_idx: Vec<usize> = Vec::new();
     let mut values: Vec<f64> = Vec::new();
     let mut col: Vec<(usize, f64)> = Vec::new();
-    let mut y: Vec<f64> = Vec::new();
     for (lb, &c) in set.iter().enumerate() {
         let cb = &contacts[c];
         let nd = cb.rows[0].len() - 1;
@@ -171,27 +194,19 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
             col.clear();
             if kb <= nd {
                 for sb in 0..2 {
-                    let fib = cb.fibre[sb];
-                    let Some(&(g0, g1)) = group_of.get(&fib) else { continue };
-                    let a = &f.dynamics[fib].a;
-                    let ob = 6 * cb.segment[sb];
-                    // y = A · row (the row lives in segment block ob).
-                    y.clear();
-                    y.resize(a.nrows(), 0.0);
-                    for (x, v) in cb.rows[sb][kb].iter().enumerate() {
-                        for (yi, ai) in y.iter_mut().zip(a.column(ob + x).iter()) {
-                            *yi += v * ai;
-                        }
-                    }
-                    for &(_, la, sa) in &sides[g0..g1] {
-                        let ca = &contacts[set[la]];
-                        let oa = 6 * ca.segment[sa];
-                        for (ka, ra) in ca.rows[sa].iter().enumerate() {
-                            let v: f64 = (0..6).map(|i| ra[i] * y[oa + i]).sum();
+                    let Some((bi, at)) = place[lb][sb] else { continue };
+                    let (g0, g1, w) = &blocks[bi];
+                    let wc = w.column(at + kb);
+                    let mut i = 0;
+                    for &(_, la, _) in &sides[*g0..*g1] {
+                        let len = contacts[set[la]].rows[0].len();
+                        for ka in 0..len {
+                            let v = wc[i + ka];
                             if v != 0.0 {
                                 col.push((start[la] + ka, v));
                             }
                         }
+                        i += len;
                     }
                 }
                 // The cone: μ in row γ of the normal column, −1 in row γ of each friction column.
