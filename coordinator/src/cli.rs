@@ -47,10 +47,10 @@ enum Command {
     /// Run one case (parameter point, tuft, layer) in-process and print its result.
     Case {
         /// Taker-in speed, rpm (overrides the configuration's machine.taker_in_speed_rpm).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         speed: Option<f64>,
         /// Gauge, thou (overrides machine.gauge_thou).
-        #[arg(long)]
+        #[arg(long, allow_negative_numbers = true)]
         gauge: Option<f64>,
         /// Tuft index τ (0-based, below tuft.tufts).
         #[arg(long, default_value_t = 0)]

@@ -193,8 +193,8 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
         for kb in 0..=nd + 1 {
             col.clear();
             if kb <= nd {
-                for sb in 0..2 {
-                    let Some((bi, at)) = place[lb][sb] else { continue };
+                for slot in place[lb] {
+                    let Some((bi, at)) = slot else { continue };
                     let (g0, g1, w) = &blocks[bi];
                     let wc = w.column(at + kb);
                     let mut i = 0;

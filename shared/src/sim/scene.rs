@@ -100,6 +100,8 @@ pub struct Scene {
     h: f64,
     /// The current step's contact margin, mm.
     margin: f64,
+    /// The segment pairs of the current step's LCP.
+    pairs: Vec<[usize; 4]>,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far.
@@ -133,6 +135,7 @@ impl Scene {
             times: StageTimes::default(),
             h: 0.0,
             margin: 0.0,
+            pairs: Vec::new(),
             steps: 0,
             retried: 0,
         }
@@ -170,6 +173,7 @@ impl Scene {
             // can close in the step (with a reserve for what the solve adds).
             self.margin = self.params.margin.max(2.5 * v_max * self.h);
             let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
+            // (`pairs` is rebuilt by every step.)
             let (time, invariants, solver) = (self.time, self.invariants, self.solver);
             let turned = self.step_once();
             if turned > 2.0 * max_rotation && k < max_splits {
@@ -203,6 +207,7 @@ impl Scene {
             .fold(0.0, f64::max)
             * self.h;
         self.integrate(&nu);
+        self.project_contacts();
         self.times.integrate += lap(&mut clock);
         turned
     }
@@ -458,7 +463,47 @@ impl Scene {
             .filter(|&c| active[c] && z[c].iter().any(|&v| v > 0.0))
             .map(|c| (key(&cands[c]), z[c].clone()))
             .collect();
+        self.pairs = (0..cands.len()).filter(|&c| active[c]).map(|c| key(&cands[c])).collect();
         nu
+    }
+
+    /// Contact post-stabilisation [C: the position projection of Cline & Pai 2003, as for the
+    /// joints]: a pair of the step's LCP left overlapping deeper than `allowed_overlap` (the
+    /// linearised rows miss the curved paths of turning segments) is pushed apart by rigid
+    /// translations of its fibres along the normal, the held side not moving; a few Gauss–Seidel
+    /// passes. Velocities are not touched, so no momentum is injected.
+    fn project_contacts(&mut self) {
+        let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
+        for _ in 0..4 {
+            let mut any = false;
+            for &[fi, si, fj, sj] in &self.pairs {
+                let (a0, a1) = self.fibres[fi][si].ends(l);
+                let (b0, b1) = self.fibres[fj][sj].ends(l);
+                let (cp, gap) = capsule_gap(a0, a1, b0, b1, r, r);
+                if gap >= -allowed || fi == fj {
+                    continue;
+                }
+                let n = contact_normal(a0, a1, b0, b1, &cp);
+                let (wi, wj) = (
+                    f64::from(u8::from(self.roles[fi] != Role::Held)),
+                    f64::from(u8::from(self.roles[fj] != Role::Held)),
+                );
+                if wi + wj == 0.0 {
+                    continue;
+                }
+                let push = (-allowed - gap) * 1.0001;
+                for s in &mut self.fibres[fi] {
+                    s.centre -= n * push * wi / (wi + wj);
+                }
+                for s in &mut self.fibres[fj] {
+                    s.centre += n * push * wj / (wi + wj);
+                }
+                any = true;
+            }
+            if !any {
+                break;
+            }
+        }
     }
 
     /// New velocities, then positions and the joints' post-stabilisation; checks the anchors
