@@ -37,15 +37,8 @@ impl Aabb {
     }
 }
 
-fn cell_of(p: &Vector3<f64>, size: f64) -> [i64; 3] {
-    [(p.x / size).floor() as i64, (p.y / size).floor() as i64, (p.z / size).floor() as i64]
-}
-
-/// Candidate pairs (i < j, indices into `segments`) whose boxes padded by `pad` (radius + margin,
-/// mm) overlap, excluding adjacent segments of one fibre. `cell` is the grid spacing (mm; about
-/// the segment length is a good choice).
-pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize, usize)> {
-    let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
+/// Every box entered into each grid cell it overlaps.
+fn grid_of(boxes: &[Aabb], cell: f64) -> HashMap<[i64; 3], Vec<usize>> {
     let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
     for (i, b) in boxes.iter().enumerate() {
         let (lo, hi) = (cell_of(&b.lo, cell), cell_of(&b.hi, cell));
@@ -57,6 +50,19 @@ pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize,
             }
         }
     }
+    grid
+}
+
+fn cell_of(p: &Vector3<f64>, size: f64) -> [i64; 3] {
+    [(p.x / size).floor() as i64, (p.y / size).floor() as i64, (p.z / size).floor() as i64]
+}
+
+/// Candidate pairs (i < j, indices into `segments`) whose boxes padded by `pad` (radius + margin,
+/// mm) overlap, excluding adjacent segments of one fibre. `cell` is the grid spacing (mm; about
+/// the segment length is a good choice).
+pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize, usize)> {
+    let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
+    let grid = grid_of(&boxes, cell);
     let mut pairs = Vec::new();
     for (key, members) in &grid {
         for (k, &i) in members.iter().enumerate() {
@@ -81,17 +87,7 @@ pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize,
 /// segments only (a scene where few fibres move pays for those few).
 pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell: f64) -> Vec<(usize, usize)> {
     let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (i, b) in boxes.iter().enumerate() {
-        let (lo, hi) = (cell_of(&b.lo, cell), cell_of(&b.hi, cell));
-        for x in lo[0]..=hi[0] {
-            for y in lo[1]..=hi[1] {
-                for z in lo[2]..=hi[2] {
-                    grid.entry([x, y, z]).or_default().push(i);
-                }
-            }
-        }
-    }
+    let grid = grid_of(&boxes, cell);
     let mut pairs = Vec::new();
     for (i, bi) in boxes.iter().enumerate().filter(|&(i, _)| active[i]) {
         let (lo, hi) = (cell_of(&bi.lo, cell), cell_of(&bi.hi, cell));
