@@ -133,3 +133,23 @@ fn bad_input_names_the_problem_and_exits_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--layer"));
 }
+
+/// `trends` over layers that are all below the gauge: W is that of the generated tuft at every
+/// point, so neither trend holds and the check exits 1; every case is still written, one line
+/// each, with its point, tuft and layer.
+#[test]
+fn trends_fail_loudly_without_carding_and_keep_every_case() {
+    let d = temp_dir("trends");
+    let cases = d.join("cases.jsonl");
+    let out =
+        tuftsweep(&["trends", "--tufts", "1", "--layers", "2", "--threads", "1", "--cases", cases.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("DOES NOT HOLD"));
+    let text = std::fs::read_to_string(&cases).expect("cases written");
+    let rows: Vec<Value> = text.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(rows.len(), 4 * 2);
+    for r in &rows {
+        assert_eq!((r["carded"].clone(), r["tuft"].clone()), (Value::Bool(false), Value::from(0)));
+        assert!(r["speed_rpm"].is_number() && r["gauge_thou"].is_number() && r["layer"].is_number());
+    }
+}

@@ -43,6 +43,9 @@ enum Command {
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Also write every case's result here, one JSON line each (point, tuft, layer, result).
+        #[arg(long)]
+        cases: Option<PathBuf>,
     },
     /// Run one case (parameter point, tuft, layer) in-process and print its result.
     Case {
@@ -155,8 +158,8 @@ impl From<MethodArg> for Method {
 /// Runs the command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Trends { tufts, layers, threads, config, json } => {
-            crate::trends_cmd::run(config.as_deref(), tufts, layers, threads, json)
+        Command::Trends { tufts, layers, threads, config, json, cases } => {
+            crate::trends_cmd::run(config.as_deref(), tufts, layers, threads, json, cases.as_deref())
         }
         Command::Case { speed, gauge, tuft, layer, config, json, snapshot } => {
             let plan = crate::case_cmd::plan(config.as_deref(), speed, gauge, tuft, layer, json, snapshot)?;

@@ -44,13 +44,16 @@ pub struct PointMean {
     pub not_converged: u64,
 }
 
+/// One case of the check: point index, tuft index, layer, result.
+pub type Case = (usize, usize, u32, CaseResult);
+
 /// Runs every (point, tuft, layer) case on `threads` threads; results in point, tuft, layer order.
-pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize) -> Vec<(usize, CaseResult)> {
+pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize) -> Vec<Case> {
     let jobs: Vec<(usize, usize, u32)> = (0..POINTS.len())
         .flat_map(|p| (0..tufts.len()).flat_map(move |t| (1..=layers).map(move |k| (p, t, k))))
         .collect();
     let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<(usize, CaseResult)>>> = Mutex::new(vec![None; jobs.len()]);
+    let out: Mutex<Vec<Option<Case>>> = Mutex::new(vec![None; jobs.len()]);
     std::thread::scope(|s| {
         for _ in 0..threads.max(1) {
             s.spawn(|| loop {
@@ -60,7 +63,7 @@ pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize)
                 (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = POINTS[p];
                 let r = run_case(&cfg, &tufts[t], k, false);
                 if let Ok(mut o) = out.lock() {
-                    o[i] = Some((p, r));
+                    o[i] = Some((p, t, k, r));
                 }
             });
         }
@@ -68,10 +71,10 @@ pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize)
     out.into_inner().unwrap_or_default().into_iter().flatten().collect()
 }
 
-fn summarise(results: &[(usize, CaseResult)]) -> Vec<PointMean> {
+fn summarise(results: &[Case]) -> Vec<PointMean> {
     (0..POINTS.len())
         .map(|p| {
-            let rs: Vec<&CaseResult> = results.iter().filter(|(q, _)| *q == p).map(|(_, r)| r).collect();
+            let rs: Vec<&CaseResult> = results.iter().filter(|c| c.0 == p).map(|c| &c.3).collect();
             let n = rs.len().max(1) as f64;
             let mean = rs.iter().map(|r| r.w_percent).sum::<f64>() / n;
             let var = rs.iter().map(|r| (r.w_percent - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
@@ -92,8 +95,34 @@ fn summarise(results: &[(usize, CaseResult)]) -> Vec<PointMean> {
         .collect()
 }
 
+/// Writes one JSON line per case (its point, tuft and layer, then the case's result).
+fn write_cases(path: &Path, results: &[Case]) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let mut text = String::new();
+    for (p, t, k, r) in results {
+        let mut v = serde_json::to_value(r)?;
+        if let Some(o) = v.as_object_mut() {
+            o.remove("frames");
+            o.insert("speed_rpm".into(), POINTS[*p].0.into());
+            o.insert("gauge_thou".into(), POINTS[*p].1.into());
+            o.insert("tuft".into(), (*t).into());
+            o.insert("layer".into(), (*k).into());
+        }
+        text.push_str(&v.to_string());
+        text.push('\n');
+    }
+    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
+}
+
 /// `tuftsweep trends`.
-pub fn run(config: Option<&Path>, tufts: u32, layers: u32, threads: usize, json: bool) -> anyhow::Result<()> {
+pub fn run(
+    config: Option<&Path>,
+    tufts: u32,
+    layers: u32,
+    threads: usize,
+    json: bool,
+    cases: Option<&Path>,
+) -> anyhow::Result<()> {
     let cfg = match config {
         Some(p) => CaseConfig::load(p).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?,
         None => CaseConfig::default(),
@@ -107,6 +136,9 @@ pub fn run(config: Option<&Path>, tufts: u32, layers: u32, threads: usize, json:
     let start = std::time::Instant::now();
     let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i)).collect::<anyhow::Result<_>>()?;
     let results = run_cases(&cfg, &made, layers, threads);
+    if let Some(path) = cases {
+        write_cases(path, &results)?;
+    }
     let means = summarise(&results);
     let (speed_ok, gauge_ok) = (means[1].mean_w < means[0].mean_w, means[3].mean_w > means[2].mean_w);
     let mut out = std::io::stdout().lock();
