@@ -31,6 +31,14 @@ fn bad(message: String) -> anyhow::Error {
     anyhow::Error::new(BadInput).context(message)
 }
 
+/// The configuration in `config`, or the default one; a file that cannot be used is bad input.
+pub fn load_config(config: Option<&Path>) -> anyhow::Result<CaseConfig> {
+    match config {
+        Some(p) => CaseConfig::load(p).map_err(|e| bad(e.to_string())),
+        None => Ok(CaseConfig::default()),
+    }
+}
+
 /// The configuration from `--config` (or the default) with `--speed` and `--gauge` applied,
 /// validated, and the tuft and layer checked against it.
 pub fn plan(
@@ -42,10 +50,7 @@ pub fn plan(
     json: bool,
     snapshot: Option<PathBuf>,
 ) -> anyhow::Result<Plan> {
-    let mut cfg = match config {
-        Some(p) => CaseConfig::load(p).map_err(|e| bad(e.to_string()))?,
-        None => CaseConfig::default(),
-    };
+    let mut cfg = load_config(config)?;
     let source = config.map_or_else(|| "the default configuration".to_owned(), |p| p.display().to_string());
     if let Some(s) = speed {
         cfg.machine.taker_in_speed_rpm = s;

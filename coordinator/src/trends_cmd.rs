@@ -13,7 +13,7 @@ use shared::config::CaseConfig;
 use shared::sim::{run_case, CaseResult};
 use shared::tuft::Tuft;
 
-use crate::case_cmd::make_tuft;
+use crate::case_cmd::{load_config, make_tuft};
 use crate::cli::BadInput;
 
 /// The four points the trends compare: (rpm, thou).
@@ -123,10 +123,7 @@ pub fn run(
     json: bool,
     cases: Option<&Path>,
 ) -> anyhow::Result<()> {
-    let cfg = match config {
-        Some(p) => CaseConfig::load(p).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?,
-        None => CaseConfig::default(),
-    };
+    let cfg = load_config(config)?;
     if tufts == 0 || tufts > cfg.tuft.tufts || layers == 0 || layers > cfg.machine.layers {
         return Err(anyhow::Error::new(BadInput).context(format!(
             "--tufts must be 1..={} and --layers 1..={}, found {tufts} and {layers}",

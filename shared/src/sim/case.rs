@@ -120,11 +120,16 @@ fn w_of(fibres: &[Vec<Vector3<f64>>], radius: f64, touching: f64) -> (f64, u32) 
     (100.0 * big as f64 / fibres.len().max(1) as f64, (fibres.len() - big) as u32)
 }
 
+/// Joint-point chains projected on the x–y plane.
+fn xy(chains: &[Vec<Vector3<f64>>]) -> Vec<Vec<[f64; 2]>> {
+    chains.iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect()).collect()
+}
+
 fn frame(scene: &Scene, step: u32) -> Frame {
     Frame {
         tooth_step: step,
         time_ms: scene.time,
-        fibres: scene.chains().iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect()).collect(),
+        fibres: xy(&scene.chains()),
         roles: scene.roles.iter().map(Role::name).collect(),
         teeth: scene.teeth.positions(scene.time),
     }
@@ -158,7 +163,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
                 vec![Frame {
                     tooth_step: 0,
                     time_ms: 0.0,
-                    fibres: tuft.fibres.iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect()).collect(),
+                    fibres: xy(&tuft.fibres),
                     roles: vec!["free"; tuft.fibres.len()],
                     teeth: Vec::new(),
                 }]
