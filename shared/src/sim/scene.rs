@@ -100,7 +100,8 @@ pub struct Scene {
     h: f64,
     /// The current step's contact margin, mm.
     margin: f64,
-    /// The segment pairs of the current step's LCP.
+    /// The segment pairs the current step looked at (its candidates within the margin, in the
+    /// LCP or not): the contact post-stabilisation keeps all of them apart.
     pairs: Vec<[usize; 4]>,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
@@ -354,6 +355,14 @@ impl Scene {
             }
             let (cp, gap) = capsule_gap(si.a, si.b, sj.a, sj.b, p.radius, p.radius);
             deepest = deepest.max(-gap);
+            if -gap > 0.05 * 2.0 * p.radius {
+                let k = [fi, si.index as usize, fj, sj.index as usize];
+                tracing::debug!(
+                    step = self.steps, time = self.time, fi, fj, si = si.index, sj = sj.index,
+                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.contains(&k),
+                    roles = ?(self.roles[fi].name(), self.roles[fj].name()), "deep overlap"
+                );
+            }
             if gap > margin {
                 continue;
             }
@@ -463,13 +472,14 @@ impl Scene {
             .filter(|&c| active[c] && z[c].iter().any(|&v| v > 0.0))
             .map(|c| (key(&cands[c]), z[c].clone()))
             .collect();
-        self.pairs = (0..cands.len()).filter(|&c| active[c]).map(|c| key(&cands[c])).collect();
+        self.pairs = cands.iter().map(key).collect();
         nu
     }
 
     /// Contact post-stabilisation [C: the position projection of Cline & Pai 2003, as for the
-    /// joints]: a pair of the step's LCP left overlapping deeper than `allowed_overlap` (the
-    /// linearised rows miss the curved paths of turning segments) is pushed apart by rigid
+    /// joints]: a pair the step looked at, in its LCP or not, left overlapping deeper than
+    /// `allowed_overlap` (the linearised rows miss the curved paths of turning segments and the
+    /// joints' projection; a pair predicted to stay just apart can so end overlapping) is pushed apart by rigid
     /// translations of its fibres along the normal, the held side not moving; a few Gauss–Seidel
     /// passes. Velocities are not touched, so no momentum is injected.
     fn project_contacts(&mut self) {
