@@ -61,12 +61,12 @@ fn a_low_layer_at_a_wide_gauge_holds_the_invariants() {
     assert_invariants(&case(&["--speed", "900", "--gauge", "12", "--tuft", "1", "--layer", "20"]));
 }
 
-/// Regression: two carded fibres whose pair was predicted to stay just apart (so not in the
-/// step's LCP) ended 0.104 d_f deep, because the contact post-stabilisation only looked at the
-/// LCP's pairs. It now keeps every pair the step looked at apart.
+/// Regression: pairs of carded fibres predicted to stay just apart (so not in the step's LCP)
+/// ended 0.65 d_f deep here (0.104 at layer 15), because the contact post-stabilisation only
+/// looked at the LCP's pairs. It now keeps every pair the step looked at apart.
 #[test]
 fn a_pair_left_out_of_the_lcp_does_not_end_deep() {
-    assert_invariants(&case(&["--speed", "900", "--gauge", "8", "--tuft", "1", "--layer", "15"]));
+    assert_invariants(&case(&["--speed", "900", "--gauge", "8", "--tuft", "1", "--layer", "26"]));
 }
 
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the

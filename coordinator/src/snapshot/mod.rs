@@ -14,7 +14,7 @@ pub use draw::{write_svg, FibreLine, Frame, Role, Snapshot};
 fn role(name: &str) -> Role {
     match name {
         "held" | "gripped" => Role::Gripped,
-        "carded" => Role::Carded,
+        "carded" | "withdrawn" => Role::Carded,
         _ => Role::Free,
     }
 }

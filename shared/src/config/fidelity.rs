@@ -81,9 +81,9 @@ impl SolverParams {
 pub struct Reductions {
     /// Layers below the gauge need no dynamics [true, P]; off, they run with no tooth column.
     pub skip_unreachable_layers: bool,
-    /// Fibres that left with a tooth and touch nothing leave the contact problem [true, R]. Not
-    /// wired yet (issue 5): today a pair enters the LCP only when it would close in the step, so
-    /// an isolated withdrawn fibre adds no unknowns, but its segments are still in the broad phase.
+    /// Fibres that left with a tooth and touch nothing leave the problem [true, R]: a carded
+    /// fibre clear ahead (in x) of every other fibre then moves rigidly with its tooth and is
+    /// kinematic (`sim::roles`' `Withdrawn`), so its whipping no longer shortens the steps.
     pub drop_withdrawn_fibres: bool,
     /// Contact islands are solved separately [true, C].
     pub split_islands: bool,

@@ -107,6 +107,7 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         solver: cfg.solver.options(),
         split_islands: r.split_islands,
         skip_static_islands: r.skip_static_islands,
+        drop_withdrawn_fibres: r.drop_withdrawn_fibres,
         max_rounds: f.contact_rounds as usize,
         max_rotation: f.max_rotation_rad,
         max_splits: f.max_splits,

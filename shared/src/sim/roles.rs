@@ -13,6 +13,10 @@
 //! - **Both** [P]: with E the end on G's side and F the end on C's side (arc lengths along the
 //!   chain [R]), the fibre is carded if CF ≥ EG, else it stays gripped and the tooth does not
 //!   hook it ([`card_wins`]).
+//! - **Withdrawn** [R, MODEL.md §8's reduction]: a carded fibre that has moved clear ahead
+//!   (in x) of every fibre still in the scene touches nothing and cannot be caught up with (the
+//!   teeth all move at v_t); it then moves rigidly with its tooth and is kinematic, so its own
+//!   whipping no longer sets the scene's step.
 
 use nalgebra::Vector3;
 
@@ -62,6 +66,8 @@ pub enum Role {
     Carded(Hook),
     /// Neither: only contacts act.
     Free,
+    /// Carded and clear of the rest: moves rigidly with its tooth, kinematic.
+    Withdrawn(Hook),
 }
 
 impl Role {
@@ -72,7 +78,13 @@ impl Role {
             Role::Gripped(_) => "gripped",
             Role::Carded(_) => "carded",
             Role::Free => "free",
+            Role::Withdrawn(_) => "withdrawn",
         }
+    }
+
+    /// Kinematic in the contact problem (held or withdrawn): its velocity is prescribed.
+    pub fn kinematic(&self) -> bool {
+        matches!(self, Role::Held | Role::Withdrawn(_))
     }
 }
 

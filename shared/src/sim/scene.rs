@@ -60,6 +60,8 @@ pub struct SceneParams {
     pub split_islands: bool,
     /// Skip islands that z = 0 solves.
     pub skip_static_islands: bool,
+    /// Carded fibres clear ahead of the rest become kinematic ([`Role::Withdrawn`]).
+    pub drop_withdrawn_fibres: bool,
     /// Contact-set rounds at most per step [10, R].
     pub max_rounds: usize,
     /// Largest rotation of a segment in one step, rad [0.1, R]: a sub-step is split into equal
@@ -216,8 +218,11 @@ impl Scene {
     /// Roles at the start of the sub-step, then hooking by the teeth's paths over it.
     fn classify(&mut self) {
         let (t0, t1, l) = (self.time, self.time + self.h, self.params.inertia.length);
+        if self.params.drop_withdrawn_fibres {
+            self.withdraw();
+        }
         for f in 0..self.fibres.len() {
-            if matches!(self.roles[f], Role::Carded(_)) {
+            if matches!(self.roles[f], Role::Carded(_) | Role::Withdrawn(_)) {
                 continue;
             }
             let points = joint_points(&self.fibres[f], l);
@@ -258,6 +263,44 @@ impl Scene {
         }
     }
 
+    /// A carded fibre that the last step found near nothing and whose every point is ahead in x
+    /// of every fibre not carded (by more than the step's margin and a diameter) becomes
+    /// [`Role::Withdrawn`]; a withdrawn fibre the last step found near a fibre that is not
+    /// kinematic is carded again, so two fibres never meet as kinematic and dynamic by accident
+    /// of this reduction alone.
+    fn withdraw(&mut self) {
+        let l = self.params.inertia.length;
+        let mut near = vec![false; self.fibres.len()];
+        for k in &self.pairs {
+            let (a, b) = (k[0], k[2]);
+            near[a] |= !self.roles[b].kinematic() || matches!(self.roles[b], Role::Withdrawn(_));
+            near[b] |= !self.roles[a].kinematic() || matches!(self.roles[a], Role::Withdrawn(_));
+        }
+        let front = self
+            .fibres
+            .iter()
+            .zip(&self.roles)
+            .filter(|(_, r)| !matches!(r, Role::Carded(_) | Role::Withdrawn(_)))
+            .flat_map(|(c, _)| joint_points(c, l))
+            .map(|p| p.x)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let clearance = self.margin.max(self.params.margin) + 2.0 * self.params.radius;
+        for f in 0..self.fibres.len() {
+            self.roles[f] = match self.roles[f] {
+                Role::Carded(h) if !near[f] => {
+                    let back = joint_points(&self.fibres[f], l).iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+                    if back > front + clearance {
+                        Role::Withdrawn(h)
+                    } else {
+                        Role::Carded(h)
+                    }
+                }
+                Role::Withdrawn(h) if near[f] => Role::Carded(h),
+                r => r,
+            };
+        }
+    }
+
     /// Where a hooked point must be at time t.
     fn card_target(&self, h: &Hook, t: f64) -> Vector3<f64> {
         let x = self.teeth.column_x(h.column, t).unwrap_or(self.teeth.x0);
@@ -271,7 +314,7 @@ impl Scene {
                 Some(Anchor { segment: g.segment, along: g.along, target: g.target(t, self.params.feed_speed) })
             }
             Role::Carded(h) => Some(Anchor { segment: h.segment, along: h.along, target: self.card_target(&h, t) }),
-            Role::Held | Role::Free => None,
+            Role::Held | Role::Free | Role::Withdrawn(_) => None,
         }
     }
 
@@ -287,6 +330,12 @@ impl Scene {
                     Role::Held => {
                         for s in &mut self.fibres[f] {
                             (s.v, s.w) = (feed, Vector3::zeros());
+                        }
+                    }
+                    Role::Withdrawn(_) => {
+                        let tooth = Vector3::new(self.teeth.speed, 0.0, 0.0);
+                        for s in &mut self.fibres[f] {
+                            (s.v, s.w) = (tooth, Vector3::zeros());
                         }
                     }
                     Role::Free if quiet => {}
@@ -385,7 +434,7 @@ impl Scene {
     ) -> Vec<DVector<f64>> {
         let mut p = self.params.clone();
         p.h = self.h;
-        let dynamic: Vec<bool> = self.roles.iter().map(|r| !matches!(r, Role::Held)).collect();
+        let dynamic: Vec<bool> = self.roles.iter().map(|r| !r.kinematic()).collect();
         let offset =
             |c: &ContactRows| normal_offset(c.gap, p.h, p.allowed_overlap, p.contact_correction) + p.h * c.curvature;
         let mut offsets: Vec<f64> = cands.iter().map(offset).collect();
@@ -495,8 +544,8 @@ impl Scene {
                 }
                 let n = contact_normal(a0, a1, b0, b1, &cp);
                 let (wi, wj) = (
-                    f64::from(u8::from(self.roles[fi] != Role::Held)),
-                    f64::from(u8::from(self.roles[fj] != Role::Held)),
+                    f64::from(u8::from(!self.roles[fi].kinematic())),
+                    f64::from(u8::from(!self.roles[fj].kinematic())),
                 );
                 if wi + wj == 0.0 {
                     continue;

@@ -81,6 +81,8 @@ fn a_carded_point_moves_with_its_tooth() {
     let teeth = Teeth::new(2.0, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.026);
     assert!(teeth.tooth_y(0, 0).abs() < 1e-15);
     let start = straight(Vector3::new(0.5, -0.5, 0.2), Vector3::new(1.0, 0.2, 0.0));
+    // Alone in the scene it would be withdrawn as soon as it is carded.
+    let p = super::scene::SceneParams { drop_withdrawn_fibres: false, ..p };
     let mut s = Scene::new(&[start], teeth, p);
     for _ in 0..24 {
         s.step();
@@ -93,6 +95,36 @@ fn a_carded_point_moves_with_its_tooth() {
     // feed to the tooth's speed; it is back on the tooth within a step.
     assert!(s.invariants.card_position_error < 5e-3, "{:?}", s.invariants);
     assert!(s.invariants.joint_separation < 1e-3);
+}
+
+/// A carded fibre is withdrawn once it is clear ahead of every fibre that is not carded: it then
+/// moves rigidly with its tooth; a fibre still within reach of the tuft stays carded.
+#[test]
+fn a_carded_fibre_clear_of_the_tuft_is_withdrawn_and_moves_with_its_tooth() {
+    let (p, t, _) = params();
+    let teeth = Teeth::new(2.0, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.026);
+    let carded = straight(Vector3::new(0.5, -0.5, 0.2), Vector3::new(1.0, 0.2, 0.0));
+    // Behind the carded fibre, out of the teeth's reach (z far away does not matter: teeth act
+    // through the thickness, so keep it at x < x0 - 1, where no column passes in the test).
+    let behind = straight(Vector3::new(-0.5, 3.0, 0.0), Vector3::new(0.0, 1.0, 0.0));
+    let mut s = Scene::new(&[carded, behind], teeth, p);
+    let mut was_carded_first = false;
+    for _ in 0..40 {
+        s.step();
+        was_carded_first |= matches!(s.roles[0], Role::Carded(_));
+        if matches!(s.roles[0], Role::Withdrawn(_)) {
+            break;
+        }
+    }
+    assert!(was_carded_first, "{:?}", s.roles[0]);
+    let Role::Withdrawn(_) = s.roles[0] else { panic!("not withdrawn: {:?}", s.roles[0]) };
+    let before = s.fibres[0][0].centre;
+    let t0 = s.time;
+    s.step();
+    let moved = s.fibres[0][0].centre - before;
+    assert!((moved - Vector3::new(t.tooth_speed * (s.time - t0), 0.0, 0.0)).norm() < 1e-12, "{moved}");
+    assert!(s.fibres[0].iter().all(|g| g.w == Vector3::zeros()));
+    assert!(!matches!(s.roles[1], Role::Withdrawn(_) | Role::Carded(_)));
 }
 
 /// A free fibre thrown across another's path: the contact stops the overlap, momentum along x is
