@@ -285,17 +285,17 @@ impl Scene {
             .map(|p| p.x)
             .fold(f64::NEG_INFINITY, f64::max);
         let clearance = self.margin.max(self.params.margin) + 2.0 * self.params.radius;
-        for f in 0..self.fibres.len() {
-            self.roles[f] = match self.roles[f] {
-                Role::Carded(h) if !near[f] => {
-                    let back = joint_points(&self.fibres[f], l).iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
+        for ((role, chain), &near) in self.roles.iter_mut().zip(&self.fibres).zip(&near) {
+            *role = match *role {
+                Role::Carded(h) if !near => {
+                    let back = joint_points(chain, l).iter().map(|p| p.x).fold(f64::INFINITY, f64::min);
                     if back > front + clearance {
                         Role::Withdrawn(h)
                     } else {
                         Role::Carded(h)
                     }
                 }
-                Role::Withdrawn(h) if near[f] => Role::Carded(h),
+                Role::Withdrawn(h) if near => Role::Carded(h),
                 r => r,
             };
         }
