@@ -183,47 +183,50 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
     }
     let mut col_ptr = Vec::with_capacity(n + 1);
     col_ptr.push(0);
-    let mut row_idx: Vec<usize> = Vec::new();
-    let mut values: Vec<f64> = Vec::new();
-    let mut col: Vec<(usize, f64)> = Vec::new();
+    let nnz: usize = blocks.iter().map(|(_, _, w)| w.len()).sum::<usize>() + 2 * n;
+    let mut row_idx: Vec<usize> = Vec::with_capacity(nnz);
+    let mut values: Vec<f64> = Vec::with_capacity(nnz);
+    // Each fibre's side gives its column's entries in increasing row order (its contacts are in
+    // set order), so a column is the merge of at most two sorted runs and the cone's entry.
+    let (mut run0, mut run1) = (Vec::new(), Vec::new());
     for (lb, &c) in set.iter().enumerate() {
         let cb = &contacts[c];
         let nd = cb.rows[0].len() - 1;
         let (o, g) = (start[lb], start[lb] + nd + 1);
         for kb in 0..=nd + 1 {
-            col.clear();
             if kb <= nd {
-                for slot in place[lb] {
-                    let Some((bi, at)) = slot else { continue };
+                for (slot, run) in place[lb].iter().zip([&mut run0, &mut run1]) {
+                    run.clear();
+                    let Some((bi, at)) = *slot else { continue };
                     let (g0, g1, w) = &blocks[bi];
                     let wc = w.column(at + kb);
-                    let mut i = 0;
-                    for &(_, la, _) in &sides[*g0..*g1] {
+                    // A contact of a fibre with itself has both sides here, one after the
+                    // other: their entries share rows and are summed.
+                    let group = &sides[*g0..*g1];
+                    let (mut i, mut q) = (0, 0);
+                    while q < group.len() {
+                        let la = group[q].1;
                         let len = contacts[set[la]].rows[0].len();
+                        let twice = group.get(q + 1).is_some_and(|e| e.1 == la);
                         for ka in 0..len {
-                            let v = wc[i + ka];
+                            let v = wc[i + ka] + if twice { wc[i + len + ka] } else { 0.0 };
                             if v != 0.0 {
-                                col.push((start[la] + ka, v));
+                                run.push((start[la] + ka, v));
                             }
                         }
-                        i += len;
+                        let sides_here = if twice { 2 } else { 1 };
+                        i += sides_here * len;
+                        q += sides_here;
                     }
                 }
                 // The cone: μ in row γ of the normal column, −1 in row γ of each friction column.
-                col.push((g, if kb == 0 { cb.mu } else { -1.0 }));
+                let cone = [(g, if kb == 0 { cb.mu } else { -1.0 })];
+                merge_into(&run0, &run1, &cone, &mut row_idx, &mut values);
             } else {
                 // γ's column: E, a 1 in each friction row.
-                col.extend((1..=nd).map(|k| (o + k, 1.0)));
-            }
-            col.sort_unstable_by_key(|e| e.0);
-            for &(r, v) in col.iter() {
-                if row_idx.len() > *col_ptr.last().unwrap_or(&0) && row_idx.last() == Some(&r) {
-                    if let Some(x) = values.last_mut() {
-                        *x += v;
-                    }
-                } else {
-                    row_idx.push(r);
-                    values.push(v);
+                for k in 1..=nd {
+                    row_idx.push(o + k);
+                    values.push(1.0);
                 }
             }
             col_ptr.push(row_idx.len());
@@ -245,6 +248,27 @@ pub fn assemble(contacts: &[ContactRows], set: &[usize], f: &FibreTerms<'_>, off
     Lcp::new(Matrix::Sparse(m), q)
         .and_then(|l| l.with_blocks(bs))
         .unwrap_or_else(|e| unreachable!("contact LCP is malformed: {e}"))
+}
+
+/// Appends the merge of three runs sorted by row, summing the values of equal rows.
+fn merge_into(a: &[(usize, f64)], b: &[(usize, f64)], c: &[(usize, f64)], rows: &mut Vec<usize>, vals: &mut Vec<f64>) {
+    let (mut i, mut j, mut k) = (0, 0, 0);
+    loop {
+        let next = [a.get(i), b.get(j), c.get(k)].into_iter().flatten().map(|e| e.0).min();
+        let Some(r) = next else { break };
+        let mut v = 0.0;
+        for (run, at) in [(a, &mut i), (b, &mut j), (c, &mut k)] {
+            while let Some(&(rr, x)) = run.get(*at) {
+                if rr != r {
+                    break;
+                }
+                v += x;
+                *at += 1;
+            }
+        }
+        rows.push(r);
+        vals.push(v);
+    }
 }
 
 /// Adds the impulses `z` of the contacts `set` to the per-fibre generalised impulses `p`.
@@ -296,15 +320,17 @@ mod tests {
             mk(0, 2, 2, 1, Vector3::new(0.0, -1.0, 0.5)),
             mk(2, 0, 1, 2, Vector3::new(0.0, 1.0, 1.0)),
             mk(0, 1, 2, 2, Vector3::new(0.2, -1.0, 0.0)),
+            // A fibre touching itself (segments 0 and 2): both sides on one fibre.
+            mk(2, 0, 2, 2, Vector3::new(0.0, 0.3, 1.0)),
         ];
-        let set = [0, 1, 2, 3];
-        let offsets = [0.1, 0.2, 0.3, 0.4];
+        let set = [0, 1, 2, 3, 4];
+        let offsets = [0.1, 0.2, 0.3, 0.4, 0.5];
         let terms = FibreTerms { dynamics: &dynamics, dynamic: &dynamic };
         let lcp = assemble(&contacts, &set, &terms, &offsets);
-        let n = 24;
+        let n = 30;
         assert_eq!(lcp.n(), n);
         // Dense J (rows × 3 fibres × 18) and block-diagonal A.
-        let mut j = DMatrix::<f64>::zeros(20, 54);
+        let mut j = DMatrix::<f64>::zeros(25, 54);
         for (c, ct) in contacts.iter().enumerate() {
             for side in 0..2 {
                 for (k, r) in ct.rows[side].iter().enumerate() {
@@ -321,8 +347,8 @@ mod tests {
             }
         }
         let w = &j * a * j.transpose();
-        for c in 0..4 {
-            for d in 0..4 {
+        for c in 0..5 {
+            for d in 0..5 {
                 for k in 0..5 {
                     for l in 0..5 {
                         let (got, want) = (lcp.m.get(6 * c + k, 6 * d + l), w[(5 * c + k, 5 * d + l)]);
