@@ -61,15 +61,37 @@ enum Var {
 
 /// Runs Lemke's method on `lcp`.
 pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
+    let mut ws = Workspace::default();
+    let (termination, pivots) = solve_with(&lcp.m, &lcp.q, p, &mut ws);
+    LemkeOutcome { termination, pivots, z: ws.z }
+}
+
+/// Reusable scratch of [`solve_with`]: the tableau, the basis, the entering column, the ties and
+/// the answer `z`. Solving many small LCPs (PGS's contact blocks) through one workspace does not
+/// allocate once its buffers have grown to the largest size.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    t: Vec<Real>,
+    basis: Vec<Var>,
+    col: Vec<Real>,
+    ties: Vec<usize>,
+    /// The last answer (see [`LemkeOutcome::z`]).
+    pub z: Vec<Real>,
+}
+
+/// Lemke's method on LCP(`m`, `q`) with the scratch of `ws`; the answer is left in `ws.z`.
+/// Returns the termination and the pivots taken.
+pub fn solve_with(m: &Matrix, q: &[Real], p: &LemkeParams, ws: &mut Workspace) -> (Termination, usize) {
     let start = Instant::now();
-    let n = lcp.n();
+    let n = q.len();
     let max_pivots = p.max_pivots.unwrap_or(50 * n + 1000);
-    let mut z = vec![0.0; n];
-    if lcp.q.iter().all(|&qi| qi >= 0.0) {
-        return LemkeOutcome { termination: Termination::Converged, pivots: 0, z };
+    ws.z.clear();
+    ws.z.resize(n, 0.0);
+    if q.iter().all(|&qi| qi >= 0.0) {
+        return (Termination::Converged, 0);
     }
     if n > p.max_n {
-        return LemkeOutcome { termination: Termination::Inapplicable, pivots: 0, z };
+        return (Termination::Inapplicable, 0);
     }
     // Ties: ratios within tie_tol · max(|θ|, 1). The absolute floor of 1 is deliberate: on
     // degenerate problems rounding separates ratios that are equal in exact arithmetic by far more
@@ -80,21 +102,25 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
     let floor = 1.0;
     // Tableau rows: [B⁻¹ (n entries) | b̄], row major, width n + 1.
     let width = n + 1;
-    let mut t = vec![0.0; n * width];
+    let Workspace { t, basis, col, ties, z } = ws;
+    t.clear();
+    t.resize(n * width, 0.0);
     for i in 0..n {
         t[i * width + i] = 1.0;
-        t[i * width + n] = lcp.q[i];
+        t[i * width + n] = q[i];
     }
-    let mut basis: Vec<Var> = (0..n).map(Var::W).collect();
-    let mut col = vec![0.0; n];
-    let mut ties: Vec<usize> = Vec::with_capacity(n);
+    basis.clear();
+    basis.extend((0..n).map(Var::W));
+    col.clear();
+    col.resize(n, 0.0);
+    ties.clear();
 
     // First pivot: z₀ enters with column −d = −1 (B = I); it must rise to max(−q_i), the leaving
     // row is the lexicographic maximum of −[q_i, e_iᵀ], i.e. the most negative q_i.
     col.fill(-1.0);
     let mut r = 0;
     for i in 1..n {
-        let (qi, qr) = (lcp.q[i], lcp.q[r]);
+        let (qi, qr) = (q[i], q[r]);
         if qi < qr - p.tie_tol * qr.abs().max(floor) {
             r = i;
         } else if (qi - qr).abs() <= p.tie_tol * qr.abs().max(floor) && i > r {
@@ -104,7 +130,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
             r = i;
         }
     }
-    pivot(&mut t, width, n, r, &col);
+    pivot(t, width, n, r, col);
     let mut leaving = basis[r];
     basis[r] = Var::Z0;
     // Counted as Siconos and the reference solutions count: not the initial z₀ pivot.
@@ -115,10 +141,12 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
             break;
         }
         if pivots >= max_pivots {
-            return LemkeOutcome { termination: Termination::MaxPivots, pivots, z: read_z(&t, width, n, &basis) };
+            read_z(t, width, n, basis, z);
+            return (Termination::MaxPivots, pivots);
         }
         if p.time_limit.is_some_and(|tl| start.elapsed().as_secs_f64() > tl) {
-            return LemkeOutcome { termination: Termination::TimeLimit, pivots, z: read_z(&t, width, n, &basis) };
+            read_z(t, width, n, basis, z);
+            return (Termination::TimeLimit, pivots);
         }
         let entering = match leaving {
             Var::W(i) => Var::Z(i),
@@ -131,7 +159,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
             Var::Z(j) => {
                 for (i, c) in col.iter_mut().enumerate() {
                     let row = &t[i * width..i * width + n];
-                    *c = -match &lcp.m {
+                    *c = -match m {
                         Matrix::Dense(d) => row.iter().zip(d.col(j)).map(|(a, b)| a * b).sum::<Real>(),
                         Matrix::Sparse(s) => {
                             let (rows, vals) = s.col(j);
@@ -152,7 +180,8 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
             }
         }
         if !theta.is_finite() {
-            return LemkeOutcome { termination: Termination::SecondaryRay, pivots, z: read_z(&t, width, n, &basis) };
+            read_z(t, width, n, basis, z);
+            return (Termination::SecondaryRay, pivots);
         }
         ties.clear();
         for i in 0..n {
@@ -163,15 +192,15 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> LemkeOutcome {
         let r = if let Some(&i0) = ties.iter().find(|&&i| basis[i] == Var::Z0) {
             i0 // z₀ leaving ends the method: always prefer it.
         } else {
-            lexicographic_min(&t, width, &col, &mut ties, p.tie_tol)
+            lexicographic_min(t, width, col, ties, p.tie_tol)
         };
-        pivot(&mut t, width, n, r, &col);
+        pivot(t, width, n, r, col);
         leaving = basis[r];
         basis[r] = entering;
         pivots += 1;
     }
-    z = read_z(&t, width, n, &basis);
-    LemkeOutcome { termination: Termination::Converged, pivots, z }
+    read_z(t, width, n, basis, z);
+    (Termination::Converged, pivots)
 }
 
 /// Breaks a tie among `rows` by the rows of B⁻¹ divided by the pivot column, column by column.
@@ -208,14 +237,13 @@ fn pivot(t: &mut [Real], width: usize, n: usize, r: usize, col: &[Real]) {
     debug_assert_eq!(before.len() / width + 1 + after.len() / width, n);
 }
 
-fn read_z(t: &[Real], width: usize, n: usize, basis: &[Var]) -> Vec<Real> {
-    let mut z = vec![0.0; n];
+fn read_z(t: &[Real], width: usize, n: usize, basis: &[Var], z: &mut [Real]) {
+    z.fill(0.0);
     for (i, v) in basis.iter().enumerate() {
         if let Var::Z(j) = *v {
             z[j] = t[i * width + n].max(0.0);
         }
     }
-    z
 }
 
 #[cfg(test)]

@@ -82,6 +82,8 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
         return PgsOutcome { termination: Termination::Inapplicable, sweeps: 0, error, z };
     }
     let lemke_params = LemkeParams::default();
+    // Scratch of the block solves, reused across blocks and sweeps.
+    let (mut ws, mut local_q) = (lemke::Workspace::default(), Vec::new());
     let mut error = natural_map_error(&z, &w, scale);
     let mut history = [error; CONTRACTION_WINDOW];
     let mut sweeps = 0;
@@ -115,14 +117,11 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
                 }
                 Some(block) => {
                     // Local LCP(M_bb, r) with r = w_b − M_bb z_b.
-                    let mut sub = block.clone();
-                    for i in 0..s {
-                        let mz: Real = (0..s).map(|j| block.m.get(i, j) * z[o + j]).sum();
-                        sub.q[i] = w[o + i] - mz;
-                    }
-                    let out = lemke::solve(&sub, &lemke_params);
-                    if out.termination == Termination::Converged {
-                        for (j, &v) in out.z.iter().enumerate() {
+                    local_q.clear();
+                    local_q.extend((0..s).map(|i| w[o + i] - (0..s).map(|j| block.m.get(i, j) * z[o + j]).sum::<Real>()));
+                    let (termination, _) = lemke::solve_with(&block.m, &local_q, &lemke_params, &mut ws);
+                    if termination == Termination::Converged {
+                        for (j, &v) in ws.z.iter().enumerate() {
                             let dz = v - z[o + j];
                             if dz != 0.0 {
                                 z[o + j] = v;
