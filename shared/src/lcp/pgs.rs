@@ -5,6 +5,9 @@
 //! z_i ← max(0, z_i − ω w_i / M_ii) and needs M_ii > 0. A larger block (one friction contact
 //! `[p_n, β, γ]`, whose γ row has a zero diagonal) is solved exactly as a small LCP with Lemke,
 //! the others held fixed: the non-smooth block Gauss–Seidel of Siconos (NSGS) on the LCP form.
+//! A block whose natural-map residual is already below tol·scale/(10√n) is skipped (all such
+//! blocks together stay below a tenth of the tolerance), which spares Lemke on separated and
+//! settled contacts.
 //! w is recomputed from scratch every `refresh` sweeps so that rounding does not drift.
 
 use std::time::Instant;
@@ -83,6 +86,7 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
     }
     let lemke_params = LemkeParams::default();
     // Scratch of the block solves, reused across blocks and sweeps.
+    let skip_tol = 0.1 * p.tol * scale / (n.max(1) as Real).sqrt();
     let (mut ws, mut local_q) = (lemke::Workspace::default(), Vec::new());
     let mut error = natural_map_error(&z, &w, scale);
     let mut history = [error; CONTRACTION_WINDOW];
@@ -116,9 +120,16 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
                     }
                 }
                 Some(block) => {
+                    // A block that already solves its local LCP (to a share of the tolerance so
+                    // small that all blocks together stay below a tenth of it) is left as it is.
+                    let solved = (o..o + s).all(|i| (z[i] - (z[i] - w[i]).max(0.0)).abs() <= skip_tol);
+                    if solved {
+                        continue;
+                    }
                     // Local LCP(M_bb, r) with r = w_b − M_bb z_b.
                     local_q.clear();
-                    local_q.extend((0..s).map(|i| w[o + i] - (0..s).map(|j| block.m.get(i, j) * z[o + j]).sum::<Real>()));
+                    local_q
+                        .extend((0..s).map(|i| w[o + i] - (0..s).map(|j| block.m.get(i, j) * z[o + j]).sum::<Real>()));
                     let (termination, _) = lemke::solve_with(&block.m, &local_q, &lemke_params, &mut ws);
                     if termination == Termination::Converged {
                         for (j, &v) in ws.z.iter().enumerate() {
