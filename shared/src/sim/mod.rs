@@ -4,6 +4,7 @@
 //! - `roles` — held / gripped / carded / free and the CF ≥ EG rule (MODEL.md §6);
 //! - `teeth` — tooth columns and hooking (MODEL.md §4);
 //! - `assemble` — contact rows and the Stewart–Trinkle LCP (MODEL.md §7);
+//! - `contact_pgs` — block PGS on that LCP without assembling it (fibre velocities kept instead);
 //! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate;
 //! - `case` — one case end to end, W, and the cases that need no dynamics;
 //! - `stats` — solver statistics, invariants, stage times.
@@ -11,6 +12,7 @@
 pub mod assemble;
 pub mod case;
 pub mod chain;
+pub mod contact_pgs;
 pub mod roles;
 pub mod scene;
 pub mod stats;

@@ -20,6 +20,7 @@ use super::chain::{
     chain_dynamics, joint_points, joint_separation, project_joints, set_velocities, velocity_vector, Anchor,
     ChainDynamics, SegmentInertia, SegmentState,
 };
+use super::contact_pgs;
 use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
@@ -27,7 +28,8 @@ use crate::contact::{candidate_pairs_of, Segment};
 use crate::evaluate::UnionFind;
 use crate::geometry::{capsule_gap, contact_normal};
 use crate::lcp::policy::solve_warm;
-use crate::lcp::SolveOptions;
+use crate::lcp::report::{MethodUsed, Stage, Termination};
+use crate::lcp::{Method, SolveOptions, SolveReport, Status};
 
 /// Everything a sub-step needs that does not change during a case.
 #[derive(Clone, Debug)]
@@ -459,16 +461,13 @@ impl Scene {
             let terms = FibreTerms { dynamics, dynamic: &dynamic };
             for island in islands(&cands, &set, &dynamic, self.fibres.len(), p.split_islands) {
                 let mut clock = Instant::now();
-                let lcp = assemble(&cands, &island, &terms, &offsets);
-                self.times.assemble += lap(&mut clock);
-                if p.skip_static_islands && lcp.q.iter().all(|&q| q >= 0.0) {
+                if p.skip_static_islands && island_is_static(&cands, &island, &terms, &offsets) {
                     self.solver.skipped_islands += 1;
                     island.iter().for_each(|&c| z[c].iter_mut().for_each(|v| *v = 0.0));
                     continue;
                 }
                 let z0: Vec<f64> = island.iter().flat_map(|&c| z[c].iter().copied()).collect();
-                let r = solve_warm(&lcp, &z0, &p.solver);
-                self.times.solve += lap(&mut clock);
+                let r = self.solve_island(&cands, &island, &terms, &offsets, &z0, &mut clock);
                 self.solver.record(&r);
                 let mut o = 0;
                 for &c in &island {
@@ -523,6 +522,59 @@ impl Scene {
             .collect();
         self.pairs = cands.iter().map(key).collect();
         nu
+    }
+
+    /// One island's LCP: block PGS without assembling it when the policy starts with PGS run to
+    /// the tolerance (the default), else, or when that PGS fails, the assembled LCP and the
+    /// solver's policy from PGS's point. Times go to `assemble` and `solve`.
+    fn solve_island(
+        &mut self,
+        cands: &[ContactRows],
+        island: &[usize],
+        terms: &FibreTerms<'_>,
+        offsets: &[f64],
+        z0: &[f64],
+        clock: &mut Instant,
+    ) -> SolveReport {
+        let o = &self.params.solver;
+        let mut z0 = z0.to_vec();
+        let mut prior = Vec::new();
+        if o.method == Method::Auto && o.pgs_warmup > 0 && o.pgs_warmup_contraction >= 1.0 {
+            let mf = contact_pgs::solve(cands, island, terms, offsets, &z0, o.tol, o.pgs_warmup);
+            let seconds = lap(clock);
+            self.times.solve += seconds;
+            let stage = Stage {
+                method: MethodUsed::Pgs,
+                iterations: mf.sweeps,
+                termination: if mf.error <= o.tol { Termination::Converged } else { Termination::MaxIterations },
+                error: mf.error,
+                seconds,
+            };
+            if mf.error <= o.tol {
+                return SolveReport {
+                    n: mf.z.len(),
+                    status: Status::Converged,
+                    error: mf.error,
+                    tol: o.tol,
+                    method: MethodUsed::Pgs,
+                    iterations: mf.sweeps,
+                    stages: vec![stage],
+                    seconds,
+                    z: mf.z,
+                };
+            }
+            prior.push(stage);
+            z0 = mf.z;
+        }
+        let lcp = assemble(cands, island, terms, offsets);
+        self.times.assemble += lap(clock);
+        let mut r = solve_warm(&lcp, &z0, o);
+        self.times.solve += lap(clock);
+        if !prior.is_empty() {
+            prior.append(&mut r.stages);
+            r.stages = prior;
+        }
+        r
     }
 
     /// Contact post-stabilisation [C: the position projection of Cline & Pai 2003, as for the
@@ -594,6 +646,16 @@ impl Scene {
         }
         self.time = t1;
     }
+}
+
+/// True when z = 0 solves the island's LCP (q ≥ 0: every contact separating or sliding apart
+/// without any impulse), read off the free velocities without assembling it.
+fn island_is_static(cands: &[ContactRows], island: &[usize], terms: &FibreTerms<'_>, offsets: &[f64]) -> bool {
+    island.iter().all(|&c| {
+        let ct = &cands[c];
+        let nu = [&terms.dynamics[ct.fibre[0]].v_free, &terms.dynamics[ct.fibre[1]].v_free];
+        (0..ct.rows[0].len()).all(|k| ct.row_velocity(k, nu) + if k == 0 { offsets[c] } else { 0.0 } >= 0.0)
+    })
 }
 
 /// Σβ − μ p_n of a contact's block, relative to the largest normal impulse of its LCP.

@@ -1,0 +1,268 @@
+//! Block projected Gauss–Seidel on the contact LCP without assembling it [C: the velocity-based
+//! NSGS of Moreau/Jean and of Bullet/ODE, on `assemble`'s Stewart–Trinkle blocks].
+//!
+//! The assembled LCP has W = J A Jᵀ with A block-diagonal by fibre. PGS needs of W only each
+//! contact's own block W_cc and the products W z, and W z = J ν with ν = ν_free + A Jᵀ z, the
+//! fibres' velocities. So each fibre's ν is kept up to date as a contact's impulse changes
+//! (Δν_f = A_f J_c,fᵀ Δz_c, precomputed per contact row as G = A_f rᵀ), and a contact's w is read
+//! off ν when its turn comes. A sweep then costs O(contacts × rows × fibre dofs), and the
+//! sparse matrix (tens of thousands of entries per island) is only built when PGS fails and the
+//! general solver takes over. The iteration is the same as `lcp::pgs` by blocks on the
+//! assembled LCP (same order, same local solves by Lemke, same skip rule); only rounding differs.
+
+// Rows k, sides s and blocks are indexed together in this kernel: index loops read clearer
+// than zipped iterators here.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::DVector;
+
+use super::assemble::{ContactRows, FibreTerms};
+use crate::lcp::lemke::{self, LemkeParams};
+use crate::lcp::problem::{natural_map_error, norm2};
+use crate::lcp::{DenseMatrix, Matrix};
+
+/// What the matrix-free PGS ended with.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outcome {
+    /// Per contact of the island (in island order), its block `[p_n, β, γ]`, flattened.
+    pub z: Vec<f64>,
+    /// Natural-map error of `z`, from velocities recomputed from scratch, scaled like
+    /// `Lcp::error_scale` (‖q‖₂ floored at 1).
+    pub error: f64,
+    /// Sweeps run.
+    pub sweeps: usize,
+}
+
+/// One contact's precomputed terms.
+struct Block {
+    /// Offset of the block in z.
+    at: usize,
+    /// Friction directions n_d.
+    nd: usize,
+    /// Local fibre index per side, None for a kinematic fibre.
+    side: [Option<usize>; 2],
+    /// Per side and row k, G = A_f[:, seg] r_kᵀ (the fibre's velocity change per unit impulse).
+    g: [Vec<DVector<f64>>; 2],
+    /// The block's own matrix `[W_cc E; μ −Eᵀ 0]`, dense.
+    m: Matrix,
+}
+
+/// Solves the LCP of the contacts `island` from `z0` by block PGS to `tol`, at most
+/// `max_sweeps` sweeps.
+pub fn solve(
+    contacts: &[ContactRows],
+    island: &[usize],
+    f: &FibreTerms<'_>,
+    offsets: &[f64],
+    z0: &[f64],
+    tol: f64,
+    max_sweeps: usize,
+) -> Outcome {
+    // Local fibres, their velocity offsets (6 per segment) and free velocities.
+    let mut local = vec![usize::MAX; f.dynamics.len()];
+    let mut fibres: Vec<usize> = Vec::new();
+    for &c in island {
+        for &fib in &contacts[c].fibre {
+            if f.dynamic[fib] && local[fib] == usize::MAX {
+                local[fib] = fibres.len();
+                fibres.push(fib);
+            }
+        }
+    }
+    let mut blocks = Vec::with_capacity(island.len());
+    let mut at = 0;
+    for &c in island {
+        let ct = &contacts[c];
+        let nd = ct.rows[0].len() - 1;
+        let side = [0, 1].map(|s| (f.dynamic[ct.fibre[s]]).then(|| local[ct.fibre[s]]));
+        let g = [0, 1].map(|s| match side[s] {
+            None => Vec::new(),
+            Some(_) => {
+                let a = &f.dynamics[ct.fibre[s]].a;
+                let o = 6 * ct.segment[s];
+                ct.rows[s].iter().map(|r| a.columns(o, 6) * DVector::from_column_slice(r)).collect()
+            }
+        });
+        let b = nd + 2;
+        let mut m = DenseMatrix::zeros(b, b);
+        for k in 0..=nd {
+            for l in 0..=nd {
+                // Σ over side pairs on one fibre of r_a[k] · G_b[l] at side a's segment.
+                let mut v = 0.0;
+                for sa in 0..2 {
+                    for sb in 0..2 {
+                        if side[sa].is_none() || ct.fibre[sa] != ct.fibre[sb] {
+                            continue;
+                        }
+                        let (r, x, o) = (&ct.rows[sa][k], &g[sb][l], 6 * ct.segment[sa]);
+                        v += (0..6).map(|i| r[i] * x[o + i]).sum::<f64>();
+                    }
+                }
+                m.set(k, l, v);
+            }
+        }
+        for k in 1..=nd {
+            m.set(k, nd + 1, 1.0);
+            m.set(nd + 1, k, -1.0);
+        }
+        m.set(nd + 1, 0, ct.mu);
+        blocks.push(Block { at, nd, side, g, m: Matrix::Dense(m) });
+        at += b;
+    }
+    let n = at;
+    let free: Vec<&DVector<f64>> = fibres.iter().map(|&fib| &f.dynamics[fib].v_free).collect();
+    let kinematic = |fib: usize| &f.dynamics[fib].v_free;
+    let mut nu: Vec<DVector<f64>> = free.iter().map(|v| (*v).clone()).collect();
+    let mut z: Vec<f64> = z0.iter().map(|&v| if v.is_finite() { v.max(0.0) } else { 0.0 }).collect();
+    z.resize(n, 0.0);
+
+    // w of block `bi` from the velocities `nu` and the block's own z (γ's and E's terms).
+    let block_w = |bi: usize, nu: &[DVector<f64>], z: &[f64], w: &mut [f64]| {
+        let (bl, ct) = (&blocks[bi], &contacts[island[bi]]);
+        for k in 0..=bl.nd {
+            let mut v = 0.0;
+            for s in 0..2 {
+                let vel = match bl.side[s] {
+                    Some(lf) => &nu[lf],
+                    None => kinematic(ct.fibre[s]),
+                };
+                let (r, o) = (&ct.rows[s][k], 6 * ct.segment[s]);
+                v += (0..6).map(|i| r[i] * vel[o + i]).sum::<f64>();
+            }
+            w[k] = v + if k == 0 { offsets[island[bi]] } else { z[bl.at + bl.nd + 1] };
+        }
+        w[bl.nd + 1] = ct.mu * z[bl.at] - (1..=bl.nd).map(|k| z[bl.at + k]).sum::<f64>();
+    };
+    // ν from scratch: ν_free + Σ G z.
+    let refresh = |nu: &mut Vec<DVector<f64>>, z: &[f64]| {
+        for (v, fr) in nu.iter_mut().zip(&free) {
+            v.copy_from(fr);
+        }
+        for bl in &blocks {
+            for s in 0..2 {
+                let Some(lf) = bl.side[s] else { continue };
+                for (k, g) in bl.g[s].iter().enumerate() {
+                    let zk = z[bl.at + k];
+                    if zk != 0.0 {
+                        nu[lf].axpy(zk, g, 1.0);
+                    }
+                }
+            }
+        }
+    };
+    let all_w = |nu: &[DVector<f64>], z: &[f64], w: &mut [f64]| {
+        for (bi, bl) in blocks.iter().enumerate() {
+            block_w(bi, nu, z, &mut w[bl.at..bl.at + bl.nd + 2]);
+        }
+    };
+    let mut w = vec![0.0; n];
+    // q = w at z = 0, for the error's scale.
+    all_w(&free.iter().map(|v| (*v).clone()).collect::<Vec<_>>(), &vec![0.0; n], &mut w);
+    let scale = norm2(&w).max(1.0);
+    let skip_tol = 0.1 * tol * scale / (n.max(1) as f64).sqrt();
+    refresh(&mut nu, &z);
+    all_w(&nu, &z, &mut w);
+    let mut error = natural_map_error(&z, &w, scale);
+    let (params, mut ws, mut local_q) = (LemkeParams::default(), lemke::Workspace::default(), Vec::new());
+    let mut wb = Vec::new();
+    let mut sweeps = 0;
+    while error > tol && sweeps < max_sweeps {
+        for (bi, bl) in blocks.iter().enumerate() {
+            let b = bl.nd + 2;
+            wb.clear();
+            wb.resize(b, 0.0);
+            block_w(bi, &nu, &z, &mut wb);
+            let zb = &z[bl.at..bl.at + b];
+            if zb.iter().zip(&wb).all(|(&zi, &wi)| (zi - (zi - wi).max(0.0)).abs() <= skip_tol) {
+                continue;
+            }
+            local_q.clear();
+            local_q.extend((0..b).map(|i| wb[i] - (0..b).map(|j| bl.m.get(i, j) * zb[j]).sum::<f64>()));
+            let (termination, _) = lemke::solve_with(&bl.m, &local_q, &params, &mut ws);
+            if termination != crate::lcp::report::Termination::Converged {
+                continue;
+            }
+            for s in 0..2 {
+                let Some(lf) = bl.side[s] else { continue };
+                for (k, g) in bl.g[s].iter().enumerate() {
+                    let dz = ws.z[k] - z[bl.at + k];
+                    if dz != 0.0 {
+                        nu[lf].axpy(dz, g, 1.0);
+                    }
+                }
+            }
+            z[bl.at..bl.at + b].copy_from_slice(&ws.z);
+        }
+        sweeps += 1;
+        if sweeps % 20 == 0 {
+            refresh(&mut nu, &z);
+        }
+        all_w(&nu, &z, &mut w);
+        error = natural_map_error(&z, &w, scale);
+        if !error.is_finite() {
+            break;
+        }
+    }
+    refresh(&mut nu, &z);
+    all_w(&nu, &z, &mut w);
+    let error = natural_map_error(&z, &w, scale);
+    Outcome { z, error, sweeps }
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector3;
+
+    use super::*;
+    use crate::lcp::policy::solve_warm;
+    use crate::lcp::SolveOptions;
+    use crate::sim::assemble::assemble;
+    use crate::sim::chain::{chain_dynamics, segments_from_points, ChainDynamics, SegmentInertia};
+
+    /// On a scene of three fibres with five contacts (one of a fibre with itself, one fibre
+    /// kinematic, closing and separating contacts), the matrix-free answer is a certified
+    /// solution of the assembled LCP, and agrees with assembled PGS's.
+    #[test]
+    fn matrix_free_pgs_solves_the_assembled_lcp() {
+        let m = SegmentInertia { mass: 0.156, inertia_perp: 0.013, length: 1.0 };
+        let chain = |y: f64, z: f64, vy: f64| {
+            let pts: Vec<Vector3<f64>> =
+                (0..4).map(|k| Vector3::new(f64::from(k), y + 0.1 * f64::from(k), z)).collect();
+            segments_from_points(&pts, Vector3::new(1.0, vy, 0.0))
+        };
+        let fibres = [chain(0.0, 0.0, 0.5), chain(0.012, 0.0, -0.5), chain(-0.012, 0.01, 1.0)];
+        let dynamics: Vec<ChainDynamics> = fibres.iter().map(|f| chain_dynamics(f, &m, None, 0.02, 0.2, 0.0)).collect();
+        let dynamic = [true, false, true];
+        let mk = |fa: usize, sa: usize, fb: usize, sb: usize, n: Vector3<f64>| {
+            let (a, b) = (&fibres[fa][sa], &fibres[fb][sb]);
+            ContactRows::new([fa, fb], [sa, sb], [a, b], [a.centre, b.centre], n.normalize(), 0.001, 0.3, 4)
+        };
+        let contacts = vec![
+            mk(0, 0, 1, 0, Vector3::new(0.0, 1.0, 0.0)),
+            mk(0, 2, 2, 1, Vector3::new(0.0, -1.0, 0.5)),
+            mk(2, 0, 1, 2, Vector3::new(0.0, 1.0, 1.0)),
+            mk(0, 1, 2, 2, Vector3::new(0.2, -1.0, 0.0)),
+            mk(2, 0, 2, 2, Vector3::new(0.0, 0.3, 1.0)),
+        ];
+        let set = [0, 1, 2, 3, 4];
+        let offsets = [-0.5, 0.2, -0.3, 0.4, -0.1];
+        let terms = FibreTerms { dynamics: &dynamics, dynamic: &dynamic };
+        let lcp = assemble(&contacts, &set, &terms, &offsets);
+        assert!(lcp.q.iter().any(|&q| q < -0.1), "the test needs closing contacts");
+        let tol = 1e-9;
+        let out = solve(&contacts, &set, &terms, &offsets, &[], tol, 10_000);
+        assert!(out.error <= tol, "{out:?}");
+        assert!(out.sweeps > 1);
+        // The error it reports is the assembled LCP's error of its z.
+        let e = lcp.error(&out.z);
+        assert!(e <= tol && (e - out.error).abs() <= 1e-12, "{e} vs {}", out.error);
+        // Assembled block PGS reaches the same point (the iteration is the same).
+        let mut opts = SolveOptions { method: crate::lcp::Method::Pgs, tol, ..SolveOptions::default() };
+        opts.pgs.tol = tol;
+        let r = solve_warm(&lcp, &vec![0.0; lcp.n()], &opts);
+        assert!(r.error <= tol);
+        for (a, b) in out.z.iter().zip(&r.z) {
+            assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+}
