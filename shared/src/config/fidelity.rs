@@ -111,8 +111,10 @@ pub struct Fidelity {
     pub substeps: u32,
     /// Friction directions n_d of the polyhedral cone [4, C; 8 is the finer option].
     pub friction_directions: u32,
-    /// Speculative-contact margin: pairs with gap ≤ this are in the LCP, mm [0.1, R: about one
-    /// sub-step's travel of a carded point, 0.8 mm / 8].
+    /// Speculative-contact margin: pairs with gap ≤ this are looked at (and enter the LCP when
+    /// they would close), mm [0.1, R: about one sub-step's travel of a carded point, 0.8 mm / 8].
+    /// A sub-step split into k steps uses this / k per step, or what two of the fastest points
+    /// can close in the step if that is more.
     pub contact_margin_mm: f64,
     /// Baumgarte drift correction γ_B of joints, grips and cards [0.2, R].
     pub baumgarte: f64,

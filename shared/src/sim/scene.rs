@@ -174,9 +174,10 @@ impl Scene {
         // a tooth) is taken again, split finer, from the saved state.
         while done < h_sub * (1.0 - 1e-9) {
             self.h = (h_sub / f64::from(k)).min(h_sub - done);
-            // Pairs are looked at within the margin, widened to what two of the fastest points
-            // can close in the step (with a reserve for what the solve adds).
-            self.margin = self.params.margin.max(2.5 * v_max * self.h);
+            // Pairs are looked at within the margin (per sub-step, so scaled to this step),
+            // widened to what two of the fastest points can close in the step (with a reserve for
+            // what the solve adds).
+            self.margin = (self.params.margin * self.h / h_sub).max(2.5 * v_max * self.h);
             let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
             // (`pairs` is rebuilt by every step.)
             let (time, invariants, solver) = (self.time, self.invariants, self.solver);
