@@ -17,5 +17,10 @@ pub mod stats;
 pub mod teeth;
 
 pub use case::{run_case, CaseResult, Frame, Reason};
+
+/// The version of the model: bump it whenever a change of the physics or the numerics changes a
+/// case's results. It enters every case key and a sweep's configuration hash, so results of an
+/// earlier model are never mistaken for this one's (a run folder of an older model is refused).
+pub const MODEL_VERSION: u32 = 1;
 #[cfg(test)]
 mod tests;
