@@ -1,5 +1,7 @@
 //! The plan of a sweep: its distinct parameter points, its series, and every case with its key.
 
+use std::collections::HashMap;
+
 use super::key::{CaseKey, Hasher};
 use super::spec::{SweepSpec, GRID};
 use super::SweepError;
@@ -114,16 +116,16 @@ impl SweepSpec {
         let layers = shrink(layers, self.config.machine.layers, "--layers", "machine.layers")?;
 
         let mut points: Vec<Point> = Vec::new();
+        // Exact equality: speeds and gauges are finite and > 0 (validated), so equal bits.
+        let mut index: HashMap<(u64, u64), usize> = HashMap::new();
         for (speed_rpm, gauge_thou, name) in self.named_points() {
-            match points.iter_mut().find(|p| p.speed_rpm == speed_rpm && p.gauge_thou == gauge_thou) {
-                Some(p) if p.series.iter().any(|s| s == name) => {}
-                Some(p) => p.series.push(name.to_string()),
-                None => points.push(Point {
-                    speed_rpm,
-                    gauge_thou,
-                    series: vec![name.to_string()],
-                    config: self.point_config(speed_rpm, gauge_thou),
-                }),
+            let i = *index.entry((speed_rpm.to_bits(), gauge_thou.to_bits())).or_insert_with(|| {
+                let config = self.point_config(speed_rpm, gauge_thou);
+                points.push(Point { speed_rpm, gauge_thou, series: Vec::new(), config });
+                points.len() - 1
+            });
+            if !points[i].series.iter().any(|s| s == name) {
+                points[i].series.push(name.to_string());
             }
         }
         points.sort_by(|a, b| a.speed_rpm.total_cmp(&b.speed_rpm).then(a.gauge_thou.total_cmp(&b.gauge_thou)));

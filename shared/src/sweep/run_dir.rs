@@ -103,8 +103,10 @@ fn rfc3339(t: SystemTime) -> String {
 fn spec_file_text(plan: &SweepPlan, spec_text: &str) -> String {
     let mut s = format!(
         "# The resolved sweep of this run folder, every field written (defaults included), by\n\
-         # tuftsweep {} (model version {MODEL_VERSION}, configuration hash {:016x}).\n\
-         # `tuftsweep run {SPEC_FILE} --out <this folder>` resumes the run.\n#\n# The sweep as given:\n",
+         # tuftsweep {} (model version {MODEL_VERSION}, configuration hash {:016x}); each point\n\
+         # sets config.machine.taker_in_speed_rpm and config.machine.gauge_thou.\n\
+         # `tuftsweep run <this folder>/{SPEC_FILE} --out <this folder>` resumes the run.\n\
+         #\n# The sweep as given:\n",
         env!("CARGO_PKG_VERSION"),
         plan.config_hash()
     );
