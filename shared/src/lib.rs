@@ -10,4 +10,5 @@ pub mod lcp;
 pub mod model;
 pub mod rng;
 pub mod sim;
+pub mod stats;
 pub mod tuft;
