@@ -6,6 +6,7 @@ use clap::Parser;
 mod case_cmd;
 mod cli;
 mod lcp_cmd;
+mod report;
 mod snapshot;
 mod trends_cmd;
 

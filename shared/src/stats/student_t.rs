@@ -59,7 +59,7 @@ pub fn t_two_sided_p(t: f64, dof: f64) -> Option<f64> {
 /// to bisection whenever a Newton step leaves the bracket (`rtsafe`, Numerical Recipes §9.4).
 /// Stops when the bracket or the step is below 4 ε |t|.
 pub fn t_quantile(p: f64, dof: f64) -> Option<f64> {
-    if !valid_dof(dof) || !(p > 0.0 && p < 1.0) {
+    if !(valid_dof(dof) && p > 0.0 && p < 1.0) {
         return None;
     }
     if p == 0.5 {

@@ -1,0 +1,89 @@
+//! Per-point aggregation of the cases: counts, the W summary over finished cases, and the
+//! per-layer mean W curve. Every reduction runs over the cases in the order given (case-key
+//! order), so the result does not depend on who ran which case when.
+
+use std::collections::BTreeMap;
+
+use shared::stats::Summary;
+
+use super::{PointInfo, RunResults};
+
+/// The mean W of one layer at one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LayerMean {
+    /// Layer index.
+    pub layer: u32,
+    /// Mean W over the layer's finished cases, %.
+    pub mean_w: f64,
+    /// Finished cases of the layer.
+    pub n: usize,
+}
+
+/// One parameter point's results.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PointSummary {
+    /// The point.
+    pub point: PointInfo,
+    /// Cases of the point (finished and failed).
+    pub cases: usize,
+    /// Failed cases (excluded from the W statistics).
+    pub failed: usize,
+    /// Finished cases that needed dynamics.
+    pub carded: usize,
+    /// W over the finished cases, %.
+    pub w: Summary,
+    /// Mean W per layer, ascending by layer (layers with no finished case are left out).
+    pub layers: Vec<LayerMean>,
+}
+
+/// Aggregates `run.cases` per point, in the order of `run.points`. Fails when a case names a
+/// point that does not exist.
+pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
+    struct Acc {
+        cases: usize,
+        failed: usize,
+        carded: usize,
+        w: Vec<f64>,
+        layers: BTreeMap<u32, Vec<f64>>,
+    }
+    let mut acc: Vec<Acc> = run
+        .points
+        .iter()
+        .map(|_| Acc { cases: 0, failed: 0, carded: 0, w: Vec::new(), layers: BTreeMap::new() })
+        .collect();
+    for case in &run.cases {
+        let Some(a) = acc.get_mut(case.point as usize) else {
+            anyhow::bail!(
+                "case {} names point {}, but the sweep has {} points",
+                case.key,
+                case.point,
+                run.points.len()
+            );
+        };
+        a.cases += 1;
+        if !case.is_done() {
+            a.failed += 1;
+            continue;
+        }
+        a.carded += usize::from(case.carded);
+        a.w.push(case.w_percent);
+        a.layers.entry(case.layer).or_default().push(case.w_percent);
+    }
+    Ok(run
+        .points
+        .iter()
+        .zip(acc)
+        .map(|(point, a)| PointSummary {
+            point: point.clone(),
+            cases: a.cases,
+            failed: a.failed,
+            carded: a.carded,
+            w: Summary::of(&a.w),
+            layers: a
+                .layers
+                .iter()
+                .filter_map(|(&layer, w)| Summary::of(w).mean.map(|mean_w| LayerMean { layer, mean_w, n: w.len() }))
+                .collect(),
+        })
+        .collect())
+}
