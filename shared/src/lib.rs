@@ -11,5 +11,6 @@ pub mod lcp;
 pub mod model;
 pub mod rng;
 pub mod sim;
+pub mod stats;
 pub mod sweep;
 pub mod tuft;
