@@ -69,6 +69,14 @@ fn a_pair_left_out_of_the_lcp_does_not_end_deep() {
     assert_invariants(&case(&["--speed", "900", "--gauge", "8", "--tuft", "1", "--layer", "26"]));
 }
 
+/// Regression: a carded fibre struck a free one that then moved, within one split step, further
+/// than the (per-step) margin had looked: 0.96 d_f overlaps between pairs never detected. Pairs
+/// are now looked at again, within a wider margin, when the solve's velocities outrun it.
+#[test]
+fn a_fibre_struck_within_a_step_does_not_pass_through_others() {
+    assert_invariants(&case(&["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "38"]));
+}
+
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the
 /// dynamics' accuracy (the layer rule, the snapshot's shape).
 fn coarse_config(tag: &str) -> String {

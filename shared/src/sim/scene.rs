@@ -159,12 +159,7 @@ impl Scene {
     /// One sub-step, split into equal steps where the scene moves fast (`max_rotation`, margin).
     pub fn step(&mut self) {
         let p = &self.params;
-        let (l, feed) = (p.inertia.length, Vector3::new(p.feed_speed, 0.0, 0.0));
-        let (mut w_max, mut v_max) = (0.0_f64, 0.0_f64);
-        for s in self.fibres.iter().flatten() {
-            w_max = w_max.max(s.w.norm());
-            v_max = v_max.max((s.v - feed).norm() + 0.5 * l * s.w.norm());
-        }
+        let w_max = self.fibres.iter().flatten().map(|s| s.w.norm()).fold(0.0, f64::max);
         let by_rotation = w_max * p.h / p.max_rotation;
         let max_splits = p.max_splits.max(1);
         let mut k = (by_rotation.ceil() as u32).clamp(1, max_splits);
@@ -177,6 +172,7 @@ impl Scene {
             // Pairs are looked at within the margin (per sub-step, so scaled to this step),
             // widened to what two of the fastest points can close in the step (with a reserve for
             // what the solve adds).
+            let v_max = self.fastest_point(self.fibres.iter().map(|c| velocity_vector(c)).collect::<Vec<_>>().iter());
             self.margin = (self.params.margin * self.h / h_sub).max(2.5 * v_max * self.h);
             let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
             // (`pairs` is rebuilt by every step.)
@@ -191,6 +187,18 @@ impl Scene {
             }
             done += self.h;
         }
+    }
+
+    /// The largest speed relative to the feed of a segment's point (centre speed plus half a
+    /// segment's length times the spin) under the fibres' velocities `nu`, mm/ms.
+    fn fastest_point<'v>(&self, nu: impl Iterator<Item = &'v DVector<f64>>) -> f64 {
+        let (l, feed) = (self.params.inertia.length, self.params.feed_speed);
+        nu.flat_map(|v| {
+            v.as_slice().chunks(6).map(move |c| {
+                Vector3::new(c[0] - feed, c[1], c[2]).norm() + 0.5 * l * Vector3::new(c[3], c[4], c[5]).norm()
+            })
+        })
+        .fold(0.0, f64::max)
     }
 
     /// One step of length `self.h`; returns the largest rotation of a segment in it, rad.
@@ -492,10 +500,21 @@ impl Scene {
             let refs: Vec<&DVector<f64>> = nu.iter().collect();
             // Fibres a solve set moving bring their own candidate pairs (with fibres still at rest).
             let now = self.moving(&refs);
-            let fresh: Vec<bool> = now.iter().zip(&moving).map(|(&a, &b)| a && !b).collect();
+            let mut fresh: Vec<bool> = now.iter().zip(&moving).map(|(&a, &b)| a && !b).collect();
+            let mut skip = moving.clone();
+            // Velocities the solve gave that outrun the margin (a fibre struck by a carded one)
+            // need a wider look: every moving fibre's pairs again, within the wider margin.
+            let needed = 2.0 * self.fastest_point(nu.iter()) * p.h;
+            if needed > self.margin {
+                self.margin = 1.25 * needed;
+                fresh.clone_from(&now);
+                skip.iter_mut().for_each(|b| *b = false);
+            }
             if fresh.iter().any(|&b| b) {
                 let mut clock = Instant::now();
-                let extra = self.detect(&fresh, &moving);
+                let known: std::collections::HashSet<[usize; 4]> = cands.iter().map(key).collect();
+                let mut extra = self.detect(&fresh, &skip);
+                extra.retain(|ct| !known.contains(&key(ct)));
                 self.times.detect += lap(&mut clock);
                 for ct in extra {
                     offsets.push(offset(&ct));
