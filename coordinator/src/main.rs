@@ -5,6 +5,9 @@ use clap::Parser;
 
 mod case_cmd;
 mod cli;
+// `tuftsweep run` calls it (issue 4); until the command is wired, only its tests do.
+#[allow(dead_code)]
+mod dispatch;
 mod lcp_cmd;
 mod snapshot;
 mod trends_cmd;

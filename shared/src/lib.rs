@@ -8,6 +8,7 @@ pub mod evaluate;
 pub mod geometry;
 pub mod lcp;
 pub mod model;
+pub mod protocol;
 pub mod rng;
 pub mod sim;
 pub mod tuft;

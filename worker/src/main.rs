@@ -1,21 +1,47 @@
-//! `tuftsweep-worker`: the worker process of a sweep.
-//!
-//! The sweep protocol over iceoryx2 arrives with the sweep issue; until then the worker only
-//! reports its version, so that the coordinator and the tests can already find the binary beside
-//! the coordinator's. Running it without `--version` says so and exits non-zero rather than
-//! pretending to work.
+//! `tuftsweep-worker`: the worker process of a sweep. Started by `tuftsweep run`, not by hand:
+//! it pulls cases from its coordinator over iceoryx2, runs them with `shared`, and sends the
+//! outcomes back (see `shared::protocol`).
 
 use clap::Parser;
+
+mod cases;
+mod run;
 
 /// The tuftsweep worker (started by `tuftsweep run`, not by hand).
 #[derive(Parser, Debug)]
 #[command(name = "tuftsweep-worker", version, about)]
-struct Args {}
+pub struct Args {
+    /// The run id of the coordinator (the iceoryx2 prefix and service root).
+    #[arg(long)]
+    run: String,
+    /// This worker's id, given by the coordinator.
+    #[arg(long)]
+    worker: u32,
+    /// The sweep's base case configuration (TOML); each case sets its speed and gauge on it.
+    #[arg(long)]
+    config: std::path::PathBuf,
+    /// Announce this protocol version instead of the real one (tests of the handshake).
+    #[arg(long, hide = true)]
+    fake_protocol_version: Option<u32>,
+    /// Sleep this long before each case (tests that kill a worker mid-sweep).
+    #[arg(long, hide = true)]
+    test_delay_ms: Option<u64>,
+}
 
 fn main() -> std::process::ExitCode {
-    let _args = Args::parse();
-    eprintln!(
-        "tuftsweep-worker: the sweep protocol is not built yet; workers are started by `tuftsweep run` (issue 4)"
-    );
-    std::process::ExitCode::from(1)
+    let args = Args::parse();
+    tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into()))
+        .init();
+    match run::run(&args) {
+        Ok(run::End::NoMoreWork) => std::process::ExitCode::SUCCESS,
+        Ok(run::End::CoordinatorGone) => std::process::ExitCode::from(3),
+        Ok(run::End::Terminated) => std::process::ExitCode::from(130),
+        Err(e) => {
+            let bad_input = e.chain().any(|c| c.is::<run::Rejected>());
+            eprintln!("tuftsweep-worker {}: error: {e:#}", args.worker);
+            std::process::ExitCode::from(if bad_input { 2 } else { 1 })
+        }
+    }
 }

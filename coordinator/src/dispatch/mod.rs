@@ -1,0 +1,129 @@
+//! `tuftsweep run`'s process side: the cases are dispatched to `tuftsweep-worker` processes over
+//! iceoryx2 (`shared::protocol`), every finished case goes through a [`Sink`] (the command's
+//! journal) before its worker gets the next one, and crashes of workers lose nothing.
+//!
+//! - `sched` — the scheduling rules as a pure state machine (unit-tested without IPC);
+//! - `ipc` — the event loop between iceoryx2 and the scheduler;
+//! - `workers` — starting, reaping and killing the worker processes.
+
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use anyhow::Context;
+pub use shared::protocol::{CaseOutcome, CaseTask};
+
+mod ipc;
+pub mod sched;
+mod workers;
+
+/// How a dispatch runs.
+#[derive(Clone, Debug)]
+pub struct DispatchOptions {
+    /// The run id: the iceoryx2 prefix and service root (ASCII letters, digits, `-`, `_`; at most
+    /// 40). Two dispatches with different ids never meet; a second dispatch with the same id
+    /// while the first runs fails (one server per run).
+    pub run_id: String,
+    /// Worker processes to keep running.
+    pub workers: usize,
+    /// The `tuftsweep-worker` executable (see [`find_worker_exe`]).
+    pub worker_exe: PathBuf,
+    /// The sweep's base case configuration (TOML), given to every worker.
+    pub config_path: PathBuf,
+    /// Per-case backstop: a case held longer is taken back and its worker killed (default 30 min).
+    pub lease: Duration,
+    /// Retries of a failed case (default 2).
+    pub max_retries: u32,
+    /// After SIGINT/SIGTERM, how long running cases may go on before their workers are killed.
+    pub stop_grace: Duration,
+    /// How often [`Sink::progress`] is called.
+    pub progress_every: Duration,
+    /// Extra arguments for every worker (tests; empty normally).
+    pub worker_args: Vec<OsString>,
+}
+
+impl DispatchOptions {
+    /// Options with the defaults: lease 30 min, 2 retries, 30 s stop grace, progress every 5 s.
+    pub fn new(run_id: String, workers: usize, worker_exe: PathBuf, config_path: PathBuf) -> Self {
+        Self {
+            run_id,
+            workers,
+            worker_exe,
+            config_path,
+            lease: Duration::from_secs(30 * 60),
+            max_retries: 2,
+            stop_grace: Duration::from_secs(30),
+            progress_every: Duration::from_secs(5),
+            worker_args: Vec::new(),
+        }
+    }
+}
+
+/// Where finished cases and progress go.
+pub trait Sink {
+    /// Called once per case, before the worker is acknowledged; an error stops the sweep.
+    fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()>;
+    /// Called every `progress_every` (done, total, failures, live workers, rate, ETA).
+    fn progress(&mut self, p: &Progress);
+}
+
+/// Where a dispatch is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Cases finished in this dispatch (done or failed for good).
+    pub done: usize,
+    /// Cases given to this dispatch.
+    pub total: usize,
+    /// Cases failed for good.
+    pub failed: usize,
+    /// Worker processes running.
+    pub live_workers: usize,
+    /// Cases per second since the dispatch started.
+    pub rate: f64,
+    /// Time left at that rate (`None` before the first case).
+    pub eta: Option<Duration>,
+}
+
+/// How a dispatch ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DispatchEnd {
+    /// Every case was given to the sink.
+    Completed,
+    /// Stopped by SIGINT/SIGTERM; `unfinished` cases were not given to the sink.
+    Interrupted {
+        /// Cases not finished.
+        unfinished: usize,
+    },
+}
+
+/// Runs `tasks` on `opts.workers` worker processes; every case reaches `sink.finished` exactly
+/// once (unless interrupted). Returns when all are done or a stop was requested, with every
+/// worker told to stop and reaped.
+pub fn dispatch(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
+    ipc::run(tasks, opts, sink)
+}
+
+/// The worker executable: `$TUFTSWEEP_WORKER` if set, else `tuftsweep-worker` beside the running
+/// executable (or beside its parent folder, for test binaries in `target/*/deps`).
+pub fn find_worker_exe() -> anyhow::Result<PathBuf> {
+    if let Some(p) = std::env::var_os("TUFTSWEEP_WORKER") {
+        let p = PathBuf::from(p);
+        anyhow::ensure!(p.is_file(), "TUFTSWEEP_WORKER={}: no such file", p.display());
+        return Ok(p);
+    }
+    let exe = std::env::current_exe().context("finding the running executable")?;
+    let dir = exe.parent().context("the running executable has no folder")?;
+    for d in [Some(dir), dir.parent()].into_iter().flatten() {
+        let candidate = d.join("tuftsweep-worker");
+        if candidate.is_file() {
+            return Ok(candidate);
+        }
+    }
+    anyhow::bail!(
+        "no tuftsweep-worker beside {} (build it with `cargo build -p worker`, or set TUFTSWEEP_WORKER)",
+        exe.display()
+    )
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,209 @@
+//! Dispatch tests with the real `tuftsweep-worker` (build it first: `cargo build -p worker`).
+//! The cases are below the gauge (layers 1..=5 at 8 thou) on small tufts, so they need no
+//! dynamics.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use super::*;
+
+fn run_id(tag: &str) -> String {
+    format!("tswt-{tag}-{}", std::process::id())
+}
+
+fn config_file(dir: &Path) -> PathBuf {
+    let p = dir.join("case.toml");
+    std::fs::write(&p, "[tuft]\nfibres = 40\n").expect("writing the test configuration");
+    p
+}
+
+/// `tufts` × layers 1..=5 at 700 rpm, 8 thou, keys from `base`.
+fn below_gauge(base: u64, tufts: u32) -> Vec<CaseTask> {
+    let mut v = Vec::new();
+    for tuft in 0..tufts {
+        for layer in 1..=5 {
+            let key = base + u64::from(tuft) * 10 + u64::from(layer);
+            v.push(CaseTask { key, point: 0, tuft, layer, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 });
+        }
+    }
+    v
+}
+
+fn options(tag: &str, workers: usize, config: PathBuf) -> DispatchOptions {
+    let exe = find_worker_exe().expect("tuftsweep-worker is built (cargo build -p worker)");
+    let mut o = DispatchOptions::new(run_id(tag), workers, exe, config);
+    o.progress_every = Duration::from_secs(60);
+    o
+}
+
+/// Records every finished case; optionally does something on the n-th.
+#[derive(Default)]
+struct Record {
+    seen: BTreeMap<u64, (CaseOutcome, u32, u32)>,
+    duplicates: Vec<u64>,
+    workers: Vec<u32>,
+    on_nth: Option<(usize, Box<dyn FnMut()>)>,
+}
+
+impl Sink for Record {
+    fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()> {
+        if self.seen.insert(task.key, (*outcome, worker, attempts)).is_some() {
+            self.duplicates.push(task.key);
+        }
+        self.workers.push(worker);
+        if let Some((n, f)) = &mut self.on_nth {
+            if self.seen.len() == *n {
+                f();
+            }
+        }
+        Ok(())
+    }
+
+    fn progress(&mut self, _p: &Progress) {}
+}
+
+fn assert_all_once(rec: &Record, tasks: &[CaseTask]) {
+    assert!(rec.duplicates.is_empty(), "persisted twice: {:?}", rec.duplicates);
+    let want: Vec<u64> = tasks.iter().map(|t| t.key).collect();
+    let mut want = want;
+    want.sort_unstable();
+    let got: Vec<u64> = rec.seen.keys().copied().collect();
+    assert_eq!(got, want);
+    for (key, (o, _, _)) in &rec.seen {
+        assert!(!o.is_failed(), "case {key} failed: {}", o.failure.as_str());
+        assert_eq!(shared::protocol::reason_from_code(o.reason), Some(shared::sim::Reason::BelowGauge));
+    }
+}
+
+/// The pid of this process's child running as `--worker id` of `run`.
+fn worker_pid(run: &str, id: u32) -> Option<u32> {
+    let me = std::process::id();
+    for entry in std::fs::read_dir("/proc").ok()?.flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else { continue };
+        let Ok(stat) = std::fs::read_to_string(entry.path().join("stat")) else { continue };
+        // Fields after the ")" of the command: state, ppid, ...
+        let ppid = stat.rsplit_once(')').and_then(|(_, rest)| rest.split_whitespace().nth(1)?.parse::<u32>().ok());
+        if ppid != Some(me) {
+            continue;
+        }
+        let Ok(cmd) = std::fs::read(entry.path().join("cmdline")) else { continue };
+        let args: Vec<String> = cmd.split(|b| *b == 0).map(|a| String::from_utf8_lossy(a).into_owned()).collect();
+        let has = |flag: &str, value: &str| args.windows(2).any(|w| w[0] == flag && w[1] == value);
+        if has("--run", run) && has("--worker", &id.to_string()) {
+            return Some(pid);
+        }
+    }
+    None
+}
+
+#[test]
+fn below_gauge_cases_on_two_workers_complete_each_exactly_once() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tasks = below_gauge(1000, 4);
+    let opts = options("two", 2, config_file(dir.path()));
+    let mut rec = Record::default();
+    let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
+    assert_eq!(end, DispatchEnd::Completed);
+    assert_all_once(&rec, &tasks);
+    assert!(rec.seen.values().all(|(_, _, attempts)| *attempts == 1));
+}
+
+#[test]
+fn a_sigkilled_worker_loses_no_case_and_is_replaced() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tasks = below_gauge(2000, 8);
+    let mut opts = options("kill", 2, config_file(dir.path()));
+    // 40 cases of ≥ 20 ms on 2 workers: ~0.4 s, so the kill lands mid-sweep.
+    opts.worker_args = vec!["--test-delay-ms".into(), "20".into()];
+    let run = opts.run_id.clone();
+    let mut rec = Record::default();
+    rec.on_nth = Some((
+        4,
+        Box::new(move || {
+            let pid = worker_pid(&run, 0).expect("worker 0 runs");
+            let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
+            assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
+        }),
+    ));
+    let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
+    assert_eq!(end, DispatchEnd::Completed);
+    assert_all_once(&rec, &tasks);
+    assert!(rec.workers.iter().any(|&w| w >= 2), "a replacement worker ran cases: {:?}", rec.workers);
+    let after_kill: Vec<u32> = rec.workers[4..].to_vec();
+    assert!(after_kill.iter().filter(|&&w| w == 0).count() <= 1, "worker 0 was killed: {after_kill:?}");
+}
+
+#[test]
+fn a_worker_of_another_protocol_version_is_rejected() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut opts = options("version", 1, config_file(dir.path()));
+    opts.worker_args = vec!["--fake-protocol-version".into(), "999".into()];
+    let mut rec = Record::default();
+    let err = dispatch(below_gauge(3000, 1), &opts, &mut rec).expect_err("a mismatch is an error");
+    let msg = format!("{err:#}");
+    assert!(msg.contains("protocol version 999"), "{msg}");
+    assert!(rec.seen.is_empty());
+}
+
+#[test]
+fn two_dispatches_with_different_run_ids_at_once_do_not_meet() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = config_file(dir.path());
+    let run_one = |tag: &'static str, base: u64, config: PathBuf| {
+        std::thread::spawn(move || {
+            let tasks = below_gauge(base, 3);
+            let mut opts = options(tag, 1, config);
+            opts.worker_args = vec!["--test-delay-ms".into(), "5".into()];
+            let mut rec = Record::default();
+            let end = dispatch(tasks.clone(), &opts, &mut rec).map_err(|e| format!("{e:#}"));
+            (end, rec.seen.keys().copied().collect::<Vec<_>>(), tasks.iter().map(|t| t.key).collect::<Vec<_>>())
+        })
+    };
+    let a = run_one("par-a", 4000, config.clone());
+    let b = run_one("par-b", 5000, config);
+    for h in [a, b] {
+        let (end, got, mut want) = h.join().expect("thread");
+        assert_eq!(end, Ok(DispatchEnd::Completed));
+        want.sort_unstable();
+        assert_eq!(got, want, "each dispatch sees exactly its own cases");
+    }
+}
+
+#[test]
+fn a_second_dispatch_of_the_same_run_is_refused() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let config = config_file(dir.path());
+    let mut opts = options("same", 1, config);
+    opts.worker_args = vec!["--test-delay-ms".into(), "50".into()];
+    let first = {
+        let opts = opts.clone();
+        std::thread::spawn(move || {
+            let mut rec = Record::default();
+            dispatch(below_gauge(6000, 2), &opts, &mut rec).map_err(|e| format!("{e:#}"))
+        })
+    };
+    std::thread::sleep(Duration::from_millis(150));
+    let mut rec = Record::default();
+    let second = dispatch(below_gauge(7000, 1), &opts, &mut rec);
+    let msg = format!("{:#}", second.expect_err("the run is taken"));
+    assert!(msg.contains("another coordinator"), "{msg}");
+    assert_eq!(first.join().expect("thread"), Ok(DispatchEnd::Completed));
+}
+
+/// Dispatch overhead: `cargo test -p coordinator --release dispatch_overhead -- --ignored --nocapture`.
+#[test]
+#[ignore = "a measurement, not a check"]
+fn dispatch_overhead() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let n: u32 = std::env::var("TSW_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(4000);
+    let tasks = below_gauge(10_000, n / 5);
+    let opts = options("bench", 2, config_file(dir.path()));
+    let mut rec = Record::default();
+    let start = Instant::now();
+    let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
+    let s = start.elapsed().as_secs_f64();
+    assert_eq!(end, DispatchEnd::Completed);
+    assert_all_once(&rec, &tasks);
+    eprintln!("{} cases on 2 workers in {s:.3} s: {:.0} cases/s", tasks.len(), tasks.len() as f64 / s);
+}

@@ -1,0 +1,33 @@
+//! The sweep's wire protocol over iceoryx2: the only module that uses iceoryx2 (STYLE.md).
+//!
+//! - `wire` — the `#[repr(C)]` zero-copy payloads: a worker's [`WorkerRequest`] (hello, or the
+//!   outcome of its last case, which is also "ready for the next"), the coordinator's
+//!   [`CoordinatorResponse`] (a [`CaseTask`], no more work, or rejected), and their conversions
+//!   from `sim` types;
+//! - `services` — the run's iceoryx2 configuration (a prefix unique to the run), the services
+//!   with limits sized from the worker count, and the cleanup of dead processes' resources.
+//!
+//! Workers pull: the coordinator is the only server of the request–response service `cases`;
+//! each worker is a client that sends "hello" and then "here is my last outcome, give me the
+//! next case". Every request is followed by a notification on the event service of the same
+//! name, and every response by a notification on the worker's own event service, so both sides
+//! block in a `WaitSet` instead of polling.
+
+/// iceoryx2 itself, for the binaries' event loops (`WaitSet`, ports): they use it through
+/// this module so that one crate of the workspace depends on it.
+pub use iceoryx2;
+
+mod services;
+mod wire;
+
+pub use services::{
+    alive_node_names, create_node, event_service, open_cases, open_cases_client, open_event, open_with_retry, remove_stale_nodes, requests_event_name, run_config,
+    worker_event_name, CaseService, Event, Ipc, Limits, ProtocolError, RunId,
+};
+pub use wire::{
+    reason_code, reason_from_code, CaseOutcome, CaseStatus, CaseTask, CoordinatorResponse, FailureText, RejectReason,
+    RequestKind, ResponseKind, WorkerRequest, FAILURE_CAPACITY,
+};
+
+/// The version of this protocol; the coordinator rejects a worker whose hello carries another.
+pub const PROTOCOL_VERSION: u32 = 1;

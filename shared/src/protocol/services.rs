@@ -1,0 +1,251 @@
+//! The run's iceoryx2 world: its configuration (a `global.prefix` unique to the run, so two
+//! sweeps on one machine never meet), its nodes, its services with limits sized from the worker
+//! count and overflow off, and the cleanup of what dead processes left behind.
+
+use std::fmt::Debug;
+use std::time::Duration;
+
+use iceoryx2::node::NodeView;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, request_response};
+
+use super::wire::{CoordinatorResponse, WorkerRequest};
+
+/// The iceoryx2 service flavour used: inter-process, shared memory.
+pub type Ipc = iceoryx2::service::ipc::Service;
+
+/// The request–response service of a run.
+pub type CaseService = request_response::PortFactory<Ipc, WorkerRequest, (), CoordinatorResponse, ()>;
+
+/// An event service of a run.
+pub type Event = event::PortFactory<Ipc>;
+
+/// Errors of the protocol layer.
+#[derive(Debug, thiserror::Error)]
+pub enum ProtocolError {
+    /// A run id that cannot be a file-name prefix.
+    #[error("run id {0:?}: expected 1 to 40 ASCII letters, digits, '-' or '_'")]
+    BadRunId(String),
+    /// An iceoryx2 operation failed.
+    #[error("iceoryx2: {what}: {detail}")]
+    Iceoryx {
+        /// What was being done (which node or service).
+        what: String,
+        /// iceoryx2's error.
+        detail: String,
+    },
+}
+
+fn iox(what: impl Into<String>, e: impl Debug) -> ProtocolError {
+    ProtocolError::Iceoryx { what: what.into(), detail: format!("{e:?}") }
+}
+
+/// A run's id: the prefix of all its iceoryx2 files and the root of its service names.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct RunId(String);
+
+impl RunId {
+    /// Checks `id` (ASCII letters, digits, `-`, `_`; 1 to 40 characters).
+    pub fn new(id: &str) -> Result<Self, ProtocolError> {
+        let ok = (1..=40).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+        if ok {
+            Ok(Self(id.to_owned()))
+        } else {
+            Err(ProtocolError::BadRunId(id.to_owned()))
+        }
+    }
+
+    /// The id.
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+}
+
+impl std::fmt::Display for RunId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+/// The limits of a run's services, sized from the worker count.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Clients (workers) at once: the live workers, replacements started while a dead worker's
+    /// port is not yet cleaned, and stray workers of an earlier coordinator of the same run.
+    pub max_clients: usize,
+    /// Nodes at once: the coordinator and `max_clients` workers.
+    pub max_nodes: usize,
+}
+
+impl Limits {
+    /// Limits for `workers` workers.
+    pub fn for_workers(workers: usize) -> Self {
+        let max_clients = 2 * workers.max(1) + 4;
+        Self { max_clients, max_nodes: max_clients + 2 }
+    }
+}
+
+/// The iceoryx2 configuration of a run: the default one (not the machine's config file, so that
+/// the coordinator and its workers agree) with the prefix `<run id>_`.
+pub fn run_config(run: &RunId) -> Result<Config, ProtocolError> {
+    let mut config = Config::default();
+    let prefix = format!("{run}_");
+    config.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| iox(format!("prefix {prefix}"), e))?;
+    Ok(config)
+}
+
+/// A node of the run, named `name` (`coordinator`, `worker-3`); SIGINT and SIGTERM are turned
+/// into termination requests that the node's `WaitSet`s report.
+pub fn create_node(config: &Config, name: &str) -> Result<Node<Ipc>, ProtocolError> {
+    let node_name = NodeName::new(name).map_err(|e| iox(format!("node name {name}"), e))?;
+    open_with_retry(&format!("creating node {name}"), || {
+        NodeBuilder::new()
+            .config(config)
+            .name(&node_name)
+            .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
+            .create::<Ipc>()
+    })
+}
+
+fn service_name(name: &str) -> Result<ServiceName, ProtocolError> {
+    ServiceName::new(name).map_err(|e| iox(format!("service name {name}"), e))
+}
+
+fn cases_name(run: &RunId) -> String {
+    format!("tuftsweep/{run}/cases")
+}
+
+/// The name of the event service on which workers announce a request (the request–response
+/// service's name).
+pub fn requests_event_name(run: &RunId) -> String {
+    cases_name(run)
+}
+
+/// The name of the event service on which the coordinator announces a response to `worker`.
+pub fn worker_event_name(run: &RunId, worker: u32) -> String {
+    format!("tuftsweep/{run}/worker-{worker}")
+}
+
+/// Opens (or creates) the run's request–response service: one server (the coordinator; a second
+/// coordinator of the same run fails with `ExceedsMaxSupportedServers`), `limits.max_clients`
+/// clients, one request in flight per client (two allowed, for a request racing its
+/// predecessor's release), no overwriting of requests or responses.
+pub fn open_cases(node: &Node<Ipc>, run: &RunId, limits: &Limits) -> Result<CaseService, ProtocolError> {
+    let name = cases_name(run);
+    let sname = service_name(&name)?;
+    open_with_retry(&format!("opening service {name}"), || {
+        node.service_builder(&sname)
+            .request_response::<WorkerRequest, CoordinatorResponse>()
+            .max_servers(1)
+            .max_clients(limits.max_clients)
+            .max_nodes(limits.max_nodes)
+            .max_active_requests_per_client(2)
+            .max_loaned_requests(2)
+            .max_response_buffer_size(2)
+            .max_borrowed_responses_per_pending_response(2)
+            .enable_safe_overflow_for_requests(false)
+            .enable_safe_overflow_for_responses(false)
+            .enable_fire_and_forget_requests(false)
+            .open_or_create()
+    })
+}
+
+/// Opens the run's request–response service as a worker: it must exist (the coordinator creates
+/// it before starting workers); the limits are the coordinator's.
+pub fn open_cases_client(node: &Node<Ipc>, run: &RunId) -> Result<CaseService, ProtocolError> {
+    let name = cases_name(run);
+    let sname = service_name(&name)?;
+    open_with_retry(&format!("opening service {name}"), || {
+        node.service_builder(&sname).request_response::<WorkerRequest, CoordinatorResponse>().open()
+    })
+}
+
+/// Opens an existing event service of the run (a worker's side).
+pub fn open_event(node: &Node<Ipc>, name: &str) -> Result<Event, ProtocolError> {
+    let sname = service_name(name)?;
+    open_with_retry(&format!("opening event service {name}"), || node.service_builder(&sname).event().open())
+}
+
+/// Opens (or creates) an event service of the run with room for `notifiers` notifiers and
+/// `listeners` listeners.
+pub fn event_service(
+    node: &Node<Ipc>,
+    name: &str,
+    limits: &Limits,
+    notifiers: usize,
+    listeners: usize,
+) -> Result<Event, ProtocolError> {
+    let sname = service_name(name)?;
+    open_with_retry(&format!("opening event service {name}"), || {
+        node.service_builder(&sname)
+            .event()
+            .max_nodes(limits.max_nodes)
+            .max_notifiers(notifiers)
+            .max_listeners(listeners)
+            .open_or_create()
+    })
+}
+
+/// Runs `f` until it succeeds, retrying errors that concurrent creation or cleanup cause
+/// (`ServiceInCorruptedState`, `IsMarkedForDestruction`, `SystemInFlux`, a service being
+/// created by another process: SWEEP.md, iceoryx2 #1578) for up to about 2 s.
+pub fn open_with_retry<T, E: Debug>(what: &str, mut f: impl FnMut() -> Result<T, E>) -> Result<T, ProtocolError> {
+    const TRANSIENT: [&str; 6] =
+        ["Corrupted", "MarkedForDestruction", "InFlux", "IsBeingCreated", "AlreadyExists", "HangsInCreation"];
+    let mut delay = Duration::from_millis(5);
+    let mut waited = Duration::ZERO;
+    loop {
+        match f() {
+            Ok(v) => return Ok(v),
+            Err(e) => {
+                let text = format!("{e:?}");
+                if waited >= Duration::from_secs(2) || !TRANSIENT.iter().any(|t| text.contains(t)) {
+                    return Err(iox(what, text));
+                }
+                tracing::debug!(what, error = %text, "transient iceoryx2 error, retrying");
+                std::thread::sleep(delay);
+                waited += delay;
+                delay = (delay * 2).min(Duration::from_millis(200));
+            }
+        }
+    }
+}
+
+/// Removes the resources of the run's dead nodes (a crashed earlier coordinator of the same run,
+/// SIGKILLed workers) and returns how many nodes were cleaned. iceoryx2 removes both the shared
+/// memory (`/dev/shm/<prefix>*`) and the node files under its root path, never one without the
+/// other (SWEEP.md, #601). A node that cannot be cleaned now is left for a later call.
+pub fn remove_stale_nodes(config: &Config) -> Result<usize, ProtocolError> {
+    let mut dead = Vec::new();
+    Node::<Ipc>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            dead.push(view);
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| iox("listing nodes", e))?;
+    let mut cleaned = 0;
+    for view in dead {
+        let id = format!("{:?}", view.id());
+        match view.try_remove_stale_resources() {
+            Ok(()) => cleaned += 1,
+            Err(e) => tracing::warn!(node = %id, error = ?e, "could not remove a dead node's resources"),
+        }
+    }
+    Ok(cleaned)
+}
+
+/// The names of the run's nodes that are alive now.
+pub fn alive_node_names(config: &Config) -> Result<std::collections::BTreeSet<String>, ProtocolError> {
+    let mut names = std::collections::BTreeSet::new();
+    Node::<Ipc>::list(config, |state| {
+        if let NodeState::Alive(view) = state {
+            if let Some(details) = view.details() {
+                names.insert(details.name().as_str().to_owned());
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| iox("listing nodes", e))?;
+    Ok(names)
+}

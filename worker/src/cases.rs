@@ -1,0 +1,97 @@
+//! Running one case: the task's point set on the base configuration, the tuft generated (and
+//! cached by index: generation does not depend on speed or gauge), `run_case` inside
+//! `catch_unwind`. A panic, an error or non-finite values make a failed outcome; solver
+//! non-convergence does not (it is in the outcome's fields).
+
+use std::collections::HashMap;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::time::Instant;
+
+use anyhow::Context;
+use shared::config::CaseConfig;
+use shared::model::FibreProps;
+use shared::protocol::{CaseOutcome, CaseTask};
+use shared::sim::run_case;
+use shared::tuft::{generate, Tuft};
+
+/// The worker's state between cases: the base configuration and the tufts made so far.
+pub struct Runner {
+    base: CaseConfig,
+    tufts: HashMap<u32, Tuft>,
+}
+
+impl Runner {
+    /// A runner over the sweep's base configuration.
+    pub fn new(base: CaseConfig) -> Self {
+        Self { base, tufts: HashMap::new() }
+    }
+
+    /// Runs `task`; never panics.
+    pub fn run(&mut self, task: &CaseTask) -> CaseOutcome {
+        let start = Instant::now();
+        let result = catch_unwind(AssertUnwindSafe(|| self.try_run(task)));
+        let seconds = start.elapsed().as_secs_f64();
+        match result {
+            Ok(Ok(outcome)) => CaseOutcome { seconds, ..outcome },
+            Ok(Err(e)) => CaseOutcome::failed(task.key, &format!("{e:#}")),
+            Err(panic) => CaseOutcome::failed(task.key, &format!("panicked: {}", panic_message(&panic))),
+        }
+    }
+
+    fn try_run(&mut self, task: &CaseTask) -> anyhow::Result<CaseOutcome> {
+        let mut cfg = self.base.clone();
+        cfg.machine.taker_in_speed_rpm = task.speed_rpm;
+        cfg.machine.gauge_thou = task.gauge_thou;
+        cfg.validate().with_context(|| {
+            format!("the configuration at {} rpm, {} thou", task.speed_rpm, task.gauge_thou)
+        })?;
+        if !self.tufts.contains_key(&task.tuft) {
+            let tuft = make_tuft(&cfg, task.tuft)?;
+            self.tufts.insert(task.tuft, tuft);
+        }
+        let tuft = self.tufts.get(&task.tuft).context("the tuft cache")?;
+        let result = run_case(&cfg, tuft, task.layer, false);
+        if result.invariants.non_finite || !result.w_percent.is_finite() {
+            anyhow::bail!("the case produced non-finite values (W = {})", result.w_percent);
+        }
+        Ok(CaseOutcome::from_result(task.key, &result, result.seconds))
+    }
+}
+
+/// Generates tuft τ of a configuration (as `tuftsweep case` does).
+fn make_tuft(cfg: &CaseConfig, index: u32) -> anyhow::Result<Tuft> {
+    let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
+    let touching = cfg.fidelity.touching_tolerance * props.diameter;
+    generate(&cfg.tuft, index, props.radius(), touching).with_context(|| format!("generating tuft {index}"))
+}
+
+fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
+    if let Some(s) = panic.downcast_ref::<&str>() {
+        (*s).to_owned()
+    } else if let Some(s) = panic.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "a panic without a message".to_owned()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_case_below_the_gauge_runs_and_an_invalid_point_fails_with_its_reason() {
+        let mut cfg = CaseConfig::default();
+        cfg.tuft.fibres = cfg.tuft.fibres.min(40);
+        let mut r = Runner::new(cfg);
+        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 1, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let o = r.run(&task);
+        assert!(!o.is_failed(), "{:?}", o.failure);
+        assert_eq!(o.key, 1);
+        assert!(o.w_percent.is_finite());
+        let bad = CaseTask { key: 2, speed_rpm: -5.0, ..task };
+        let o = r.run(&bad);
+        assert!(o.is_failed());
+        assert!(o.failure.as_str().contains("taker_in_speed_rpm"), "{}", o.failure.as_str());
+    }
+}
