@@ -42,14 +42,12 @@ impl Runner {
         let mut cfg = self.base.clone();
         cfg.machine.taker_in_speed_rpm = task.speed_rpm;
         cfg.machine.gauge_thou = task.gauge_thou;
-        cfg.validate().with_context(|| {
-            format!("the configuration at {} rpm, {} thou", task.speed_rpm, task.gauge_thou)
-        })?;
-        if !self.tufts.contains_key(&task.tuft) {
-            let tuft = make_tuft(&cfg, task.tuft)?;
-            self.tufts.insert(task.tuft, tuft);
-        }
-        let tuft = self.tufts.get(&task.tuft).context("the tuft cache")?;
+        cfg.validate()
+            .with_context(|| format!("the configuration at {} rpm, {} thou", task.speed_rpm, task.gauge_thou))?;
+        let tuft = match self.tufts.entry(task.tuft) {
+            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
+            std::collections::hash_map::Entry::Vacant(e) => e.insert(make_tuft(&cfg, task.tuft)?),
+        };
         let result = run_case(&cfg, tuft, task.layer, false);
         if result.invariants.non_finite || !result.w_percent.is_finite() {
             anyhow::bail!("the case produced non-finite values (W = {})", result.w_percent);

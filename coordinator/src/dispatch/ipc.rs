@@ -54,9 +54,7 @@ pub fn run(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) ->
     let node = create_node(&config, "coordinator")?;
     let cases = open_cases(&node, &run, &limits)?;
     let server = cases.server_builder().create().map_err(|e| {
-        anyhow::anyhow!(
-            "iceoryx2: creating the server of run {run}: {e:?} (is another coordinator running this run?)"
-        )
+        anyhow::anyhow!("iceoryx2: creating the server of run {run}: {e:?} (is another coordinator running this run?)")
     })?;
     let requests = event_service(&node, &requests_event_name(&run), &limits, limits.max_clients, 2)?;
     let listener = requests.listener_builder().create().map_err(iox("creating the request listener"))?;
@@ -78,7 +76,8 @@ pub fn run(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) ->
     let mut held: BTreeMap<u32, Held> = BTreeMap::new();
     let start = Instant::now();
     let (mut sched, first) = Scheduler::new(tasks, params);
-    let mut lp = Loop { node: &node, run: &run, limits, procs: &mut procs, ports: &mut ports, held: &mut held, sink, end: None };
+    let mut lp =
+        Loop { node: &node, run: &run, limits, procs: &mut procs, ports: &mut ports, held: &mut held, sink, end: None };
     lp.apply(first)?;
     let mut last_progress = Instant::now();
     let mut last_node_check = Instant::now();
@@ -186,7 +185,11 @@ impl Loop<'_> {
     fn admit(&mut self, req: WorkerRequest, active: Held, sched: &Scheduler) -> anyhow::Result<Option<Event>> {
         let ours = self.procs.pid(req.worker) == Some(req.pid) && self.ports.contains_key(&req.worker);
         if !ours {
-            tracing::warn!(worker = req.worker, pid = req.pid, "a request from a process this coordinator did not start");
+            tracing::warn!(
+                worker = req.worker,
+                pid = req.pid,
+                "a request from a process this coordinator did not start"
+            );
             reject(&active, RejectReason::UnknownWorker)?;
             return Ok(None);
         }
@@ -202,7 +205,7 @@ impl Loop<'_> {
         }
         let event = match req.kind() {
             Some(RequestKind::Hello) => Event::Hello { worker: req.worker },
-            Some(RequestKind::Outcome) => Event::Outcome { worker: req.worker, outcome: req.outcome },
+            Some(RequestKind::Outcome) => Event::Outcome { worker: req.worker, outcome: Box::new(req.outcome) },
             None => {
                 reject(&active, RejectReason::Malformed)?;
                 self.notify(req.worker);

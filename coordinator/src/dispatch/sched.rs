@@ -32,7 +32,7 @@ pub enum Event {
         /// Its id.
         worker: u32,
         /// What the case gave.
-        outcome: CaseOutcome,
+        outcome: Box<CaseOutcome>,
     },
     /// A worker's process exited or its node is gone.
     Gone {
@@ -65,7 +65,7 @@ pub enum Action {
         /// The case as last run.
         task: CaseTask,
         /// Its outcome.
-        outcome: CaseOutcome,
+        outcome: Box<CaseOutcome>,
         /// The worker that ran it.
         worker: u32,
         /// Attempts made (`task.attempt + 1`).
@@ -237,7 +237,9 @@ impl Scheduler {
                     self.requeue_held(worker);
                     self.serve(worker, now, &mut out);
                 }
-                Some(WorkerState::Retired) | Some(WorkerState::Killed) | None => out.push(Action::NoMoreWork { worker }),
+                Some(WorkerState::Retired) | Some(WorkerState::Killed) | None => {
+                    out.push(Action::NoMoreWork { worker })
+                }
             },
             Event::Outcome { worker, outcome } => match self.workers.get(&worker).copied() {
                 Some(WorkerState::Busy(case, _)) if self.tasks[case].key == outcome.key => {
@@ -249,7 +251,9 @@ impl Scheduler {
                     self.requeue_held(worker);
                     self.serve(worker, now, &mut out);
                 }
-                Some(WorkerState::Retired) | Some(WorkerState::Killed) | None => out.push(Action::NoMoreWork { worker }),
+                Some(WorkerState::Retired) | Some(WorkerState::Killed) | None => {
+                    out.push(Action::NoMoreWork { worker })
+                }
             },
             Event::Gone { worker } => {
                 if let Some(state) = self.workers.remove(&worker) {
@@ -354,7 +358,8 @@ impl Scheduler {
     }
 
     fn finish(&mut self, out: &mut Vec<Action>) {
-        let waiting: Vec<u32> = self.workers.iter().filter(|(_, s)| **s == WorkerState::Waiting).map(|(&w, _)| w).collect();
+        let waiting: Vec<u32> =
+            self.workers.iter().filter(|(_, s)| **s == WorkerState::Waiting).map(|(&w, _)| w).collect();
         for worker in waiting {
             self.workers.insert(worker, WorkerState::Retired);
             out.push(Action::NoMoreWork { worker });
@@ -392,7 +397,8 @@ impl Scheduler {
 
     /// Serves every parked worker (after cases came back, or to send them home).
     fn assign_waiting(&mut self, now: Instant, out: &mut Vec<Action>) {
-        let waiting: Vec<u32> = self.workers.iter().filter(|(_, s)| **s == WorkerState::Waiting).map(|(&w, _)| w).collect();
+        let waiting: Vec<u32> =
+            self.workers.iter().filter(|(_, s)| **s == WorkerState::Waiting).map(|(&w, _)| w).collect();
         for worker in waiting {
             if self.queue.is_empty() && self.outstanding() > 0 && !self.stopping() {
                 break;
@@ -419,7 +425,12 @@ impl Scheduler {
         self.cases[case] = CaseState::Persisted;
         self.counts.done += 1;
         self.counts.failed += 1;
-        out.push(Action::Persist { task, outcome: CaseOutcome::failed(task.key, &message), worker, attempts: task.attempt + 1 });
+        out.push(Action::Persist {
+            task,
+            outcome: Box::new(CaseOutcome::failed(task.key, &message)),
+            worker,
+            attempts: task.attempt + 1,
+        });
     }
 
     fn requeue_held(&mut self, worker: u32) {
@@ -429,7 +440,7 @@ impl Scheduler {
         }
     }
 
-    fn finish_case(&mut self, case: usize, worker: u32, outcome: CaseOutcome, out: &mut Vec<Action>) {
+    fn finish_case(&mut self, case: usize, worker: u32, outcome: Box<CaseOutcome>, out: &mut Vec<Action>) {
         let task = self.tasks[case];
         debug_assert_eq!(self.cases[case], CaseState::Running, "a case is persisted once");
         if outcome.is_failed() && task.attempt < self.params.max_retries {

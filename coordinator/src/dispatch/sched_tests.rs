@@ -22,10 +22,14 @@ fn params(workers: usize) -> SchedParams {
 }
 
 /// A done outcome, as a worker sends it.
-fn done(key: u64) -> CaseOutcome {
+fn done(key: u64) -> Box<CaseOutcome> {
     let o = CaseOutcome { key, w_percent: 50.0, status: 1, ..CaseOutcome::default() };
     assert!(!o.is_failed());
-    o
+    Box::new(o)
+}
+
+fn failed(key: u64, message: &str) -> Box<CaseOutcome> {
+    Box::new(CaseOutcome::failed(key, message))
 }
 
 fn assigned(actions: &[Action], worker: u32) -> Option<CaseTask> {
@@ -124,7 +128,7 @@ fn a_failed_case_is_retried_up_to_the_limit_then_persisted_as_failed() {
     let (mut s, _) = Scheduler::new(tasks(1), params(1));
     let mut t = assigned(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("case");
     for attempt in 1..=2 {
-        let a = s.handle(Event::Outcome { worker: 0, outcome: CaseOutcome::failed(t.key, "boom") }, t0);
+        let a = s.handle(Event::Outcome { worker: 0, outcome: failed(t.key, "boom") }, t0);
         match &a[0] {
             Action::Retry { task, message, .. } => {
                 assert_eq!(task.attempt, attempt);
@@ -135,7 +139,7 @@ fn a_failed_case_is_retried_up_to_the_limit_then_persisted_as_failed() {
         t = assigned(&a, 0).expect("the case again");
         assert_eq!(t.attempt, attempt);
     }
-    let a = s.handle(Event::Outcome { worker: 0, outcome: CaseOutcome::failed(t.key, "boom") }, t0);
+    let a = s.handle(Event::Outcome { worker: 0, outcome: failed(t.key, "boom") }, t0);
     match &a[0] {
         Action::Persist { outcome, attempts, .. } => {
             assert!(outcome.is_failed());

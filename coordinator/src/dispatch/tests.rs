@@ -117,15 +117,17 @@ fn a_sigkilled_worker_loses_no_case_and_is_replaced() {
     // 40 cases of ≥ 20 ms on 2 workers: ~0.4 s, so the kill lands mid-sweep.
     opts.worker_args = vec!["--test-delay-ms".into(), "20".into()];
     let run = opts.run_id.clone();
-    let mut rec = Record::default();
-    rec.on_nth = Some((
-        4,
-        Box::new(move || {
-            let pid = worker_pid(&run, 0).expect("worker 0 runs");
-            let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
-            assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
-        }),
-    ));
+    let mut rec = Record {
+        on_nth: Some((
+            4,
+            Box::new(move || {
+                let pid = worker_pid(&run, 0).expect("worker 0 runs");
+                let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
+                assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
+            }),
+        )),
+        ..Record::default()
+    };
     let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
     assert_eq!(end, DispatchEnd::Completed);
     assert_all_once(&rec, &tasks);
@@ -191,18 +193,76 @@ fn a_second_dispatch_of_the_same_run_is_refused() {
     assert_eq!(first.join().expect("thread"), Ok(DispatchEnd::Completed));
 }
 
+#[test]
+fn sigint_stops_the_dispatch_lets_running_cases_finish_and_stops_the_workers() {
+    // The signal goes to the whole test process, whose other tests' WaitSets would see it too:
+    // run the real test alone in a child test process.
+    let exe = std::env::current_exe().expect("the test binary");
+    let out = std::process::Command::new(exe)
+        .args(["--ignored", "--exact", "dispatch::tests::sigint_inner", "--test-threads=1", "--nocapture"])
+        .output()
+        .expect("running the inner test");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "inner test failed:\n{stderr}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("1 passed"), "{stderr}");
+}
+
+#[test]
+#[ignore = "run by sigint_stops_the_dispatch_lets_running_cases_finish_and_stops_the_workers"]
+fn sigint_inner() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tasks = below_gauge(8000, 8);
+    let mut opts = options("sigint", 2, config_file(dir.path()));
+    opts.worker_args = vec!["--test-delay-ms".into(), "30".into()];
+    let run = opts.run_id.clone();
+    let mut rec = Record {
+        on_nth: Some((
+            3,
+            Box::new(|| {
+                let me = std::process::id().to_string();
+                let status = std::process::Command::new("kill").args(["-INT", &me]).status();
+                assert!(status.map(|s| s.success()).unwrap_or(false), "kill -INT {me}");
+            }),
+        )),
+        ..Record::default()
+    };
+    let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
+    let DispatchEnd::Interrupted { unfinished } = end else { panic!("expected an interrupt, got {end:?}") };
+    assert!(unfinished > 0);
+    assert_eq!(rec.seen.len() + unfinished, tasks.len(), "every case is either persisted or unfinished");
+    assert!(rec.duplicates.is_empty());
+    // Cases running at the stop were let finish: at most one per worker after the third.
+    assert!(rec.seen.len() <= 3 + 2, "{} persisted", rec.seen.len());
+    for id in 0..4 {
+        assert_eq!(worker_pid(&run, id), None, "worker {id} still runs");
+    }
+}
+
 /// Dispatch overhead: `cargo test -p coordinator --release dispatch_overhead -- --ignored --nocapture`.
 #[test]
 #[ignore = "a measurement, not a check"]
 fn dispatch_overhead() {
     let dir = tempfile::tempdir().expect("tempdir");
     let n: u32 = std::env::var("TSW_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(4000);
-    let tasks = below_gauge(10_000, n / 5);
+    // Four tufts (generated once per worker), layers 1..=5, n distinct keys.
+    let tasks: Vec<CaseTask> = (0..n)
+        .map(|i| CaseTask {
+            key: 10_000 + u64::from(i),
+            point: 0,
+            tuft: i % 4,
+            layer: 1 + i % 5,
+            attempt: 0,
+            speed_rpm: 700.0,
+            gauge_thou: 8.0,
+        })
+        .collect();
     let opts = options("bench", 2, config_file(dir.path()));
     let mut rec = Record::default();
     let start = Instant::now();
     let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
     let s = start.elapsed().as_secs_f64();
+    let busy: f64 = rec.seen.values().map(|(o, _, _)| o.seconds).sum();
+    eprintln!("time inside cases (W of the tuft as generated), summed over workers: {busy:.3} s");
     assert_eq!(end, DispatchEnd::Completed);
     assert_all_once(&rec, &tasks);
     eprintln!("{} cases on 2 workers in {s:.3} s: {:.0} cases/s", tasks.len(), tasks.len() as f64 / s);

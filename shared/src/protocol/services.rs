@@ -47,7 +47,8 @@ pub struct RunId(String);
 impl RunId {
     /// Checks `id` (ASCII letters, digits, `-`, `_`; 1 to 40 characters).
     pub fn new(id: &str) -> Result<Self, ProtocolError> {
-        let ok = (1..=40).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+        let ok =
+            (1..=40).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
         if ok {
             Ok(Self(id.to_owned()))
         } else {
@@ -98,13 +99,18 @@ pub fn run_config(run: &RunId) -> Result<Config, ProtocolError> {
 /// into termination requests that the node's `WaitSet`s report.
 pub fn create_node(config: &Config, name: &str) -> Result<Node<Ipc>, ProtocolError> {
     let node_name = NodeName::new(name).map_err(|e| iox(format!("node name {name}"), e))?;
-    open_with_retry(&format!("creating node {name}"), || {
+    let node = open_with_retry(&format!("creating node {name}"), || {
         NodeBuilder::new()
             .config(config)
             .name(&node_name)
             .signal_handling_mode(SignalHandlingMode::HandleTerminationRequests)
             .create::<Ipc>()
-    })
+    })?;
+    // iceoryx2 installs its SIGINT/SIGTERM handlers at the first check for a termination
+    // request, not at node creation: check once now, so that a signal before the first wait is
+    // a request too rather than the default action (death).
+    let _ = node.wait(Duration::ZERO);
+    Ok(node)
 }
 
 fn service_name(name: &str) -> Result<ServiceName, ProtocolError> {

@@ -326,7 +326,9 @@ impl CoordinatorResponse {
         let version = super::PROTOCOL_VERSION;
         match kind {
             ResponseKind::Assign(task) => Self { kind: 1, reject_reason: 0, protocol_version: version, task },
-            ResponseKind::NoMoreWork => Self { kind: 2, reject_reason: 0, protocol_version: version, task: CaseTask::default() },
+            ResponseKind::NoMoreWork => {
+                Self { kind: 2, reject_reason: 0, protocol_version: version, task: CaseTask::default() }
+            }
             ResponseKind::Rejected { reason, protocol_version } => {
                 Self { kind: 3, reject_reason: reason.code(), protocol_version, task: CaseTask::default() }
             }
