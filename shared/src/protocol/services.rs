@@ -255,3 +255,26 @@ pub fn alive_node_names(config: &Config) -> Result<std::collections::BTreeSet<St
     .map_err(|e| iox("listing nodes", e))?;
     Ok(names)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_id_must_be_a_short_file_name_prefix() {
+        assert!(RunId::new("tsw-0123abcd").is_ok());
+        for bad in ["", "a/b", "dots.no", "space here", &"x".repeat(41)] {
+            assert!(RunId::new(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+
+    #[test]
+    fn the_run_config_has_the_run_prefix_and_limits_grow_with_the_workers() {
+        let run = RunId::new("tsw-test").expect("valid");
+        let c = run_config(&run).expect("config");
+        assert_eq!(c.global.prefix.as_bytes(), b"tsw-test_");
+        let (a, b) = (Limits::for_workers(2), Limits::for_workers(16));
+        assert!(a.max_clients >= 2 * 2 && b.max_clients >= 2 * 16, "{a:?} {b:?}");
+        assert!(b.max_nodes > b.max_clients, "the coordinator's node counts too");
+    }
+}
