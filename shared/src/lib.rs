@@ -9,6 +9,7 @@ pub mod geometry;
 pub mod journal;
 pub mod lcp;
 pub mod model;
+pub mod protocol;
 pub mod rng;
 pub mod sim;
 pub mod stats;
