@@ -16,10 +16,57 @@ pub struct BadInput;
 pub struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Log lines on stderr as text or as JSON (one object a line, for machines).
+    #[arg(long, global = true, value_enum, default_value_t = LogFormat::Text)]
+    pub log_format: LogFormat,
+}
+
+/// The `--log-format` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum LogFormat {
+    /// Human-readable lines.
+    Text,
+    /// One JSON object a line.
+    Json,
 }
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Run a sweep (the embedded default without a file: the paper's speed and gauge series)
+    /// across worker processes, journalled in --out; the same command again resumes it.
+    Run {
+        /// The sweep file (TOML, see sweeps/paper.toml); the embedded default otherwise.
+        sweep: Option<PathBuf>,
+        /// The output folder (journal, results, report).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker processes [default: the number of cores].
+        #[arg(long)]
+        workers: Option<usize>,
+        /// Only tufts 0..N (a quick look).
+        #[arg(long)]
+        tufts: Option<u32>,
+        /// Only layers 1..=N (a quick look).
+        #[arg(long)]
+        layers: Option<u32>,
+        /// List the cases and their keys; run nothing, write nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Measured W (CSV: speed_rpm, gauge_thou, w_percent) to compare with.
+        #[arg(long)]
+        measured: Option<PathBuf>,
+        /// Retries of a failed case before it is recorded as failed.
+        #[arg(long, default_value_t = 2)]
+        max_retries: u32,
+        /// A case held longer than this by a worker is taken back and its worker stopped, minutes.
+        #[arg(long, default_value_t = 30.0)]
+        lease_minutes: f64,
+    },
+    /// Where a sweep stands, from its journal (running or stopped).
+    Status {
+        /// The sweep's output folder.
+        dir: PathBuf,
+    },
     /// Linear complementarity problems: solve one, check a collection, benchmark the methods.
     Lcp {
         #[command(subcommand)]
@@ -158,6 +205,21 @@ impl From<MethodArg> for Method {
 /// Runs the command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
+        Command::Run { sweep, out, workers, tufts, layers, dry_run, measured, max_retries, lease_minutes } => {
+            let args = crate::run_cmd::RunArgs {
+                sweep,
+                out,
+                workers,
+                tufts,
+                layers,
+                dry_run,
+                measured,
+                max_retries,
+                lease_minutes,
+            };
+            crate::run_cmd::run(&crate::run_cmd::plan(&args)?)
+        }
+        Command::Status { dir } => crate::run_cmd::status(&dir),
         Command::Trends { tufts, layers, threads, config, json, cases } => {
             crate::trends_cmd::run(config.as_deref(), tufts, layers, threads, json, cases.as_deref())
         }

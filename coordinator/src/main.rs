@@ -5,20 +5,21 @@ use clap::Parser;
 
 mod case_cmd;
 mod cli;
-// `tuftsweep run` calls it (issue 4); until the command is wired, only its tests do.
-#[allow(dead_code)]
 mod dispatch;
 mod lcp_cmd;
 mod report;
+mod run_cmd;
 mod snapshot;
 mod trends_cmd;
 
 fn main() -> std::process::ExitCode {
     let args = cli::Cli::parse();
-    tracing_subscriber::fmt()
-        .with_writer(std::io::stderr)
-        .with_env_filter(tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into()))
-        .init();
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    let logs = tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(filter);
+    match args.log_format {
+        cli::LogFormat::Text => logs.init(),
+        cli::LogFormat::Json => logs.json().init(),
+    }
     match cli::run(args) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {

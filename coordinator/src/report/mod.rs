@@ -12,7 +12,6 @@
 //! a crash leaves either the old file or the new one.
 
 // Until `tuftsweep run` calls `write_all` (issue 4, being wired), only the tests use this module.
-#![allow(dead_code)]
 
 mod aggregate;
 mod atomic;
@@ -30,10 +29,8 @@ use std::path::Path;
 use anyhow::Context;
 
 // The API `tuftsweep run` uses (unused in the binary until it is wired).
-#[allow(unused_imports)]
-pub use aggregate::{summarise, LayerMean, PointSummary};
-#[allow(unused_imports)]
-pub use measured::{compare, read_measured, Axis, Comparison, MeasuredError};
+pub use aggregate::{summarise, PointSummary};
+pub use measured::{compare, read_measured, Axis, Comparison};
 
 /// Everything the results writers need from a finished (or stopped) sweep.
 #[derive(Clone, Debug, PartialEq)]

@@ -2,6 +2,8 @@
 
 use std::path::Path;
 
+use super::aggregate::LayerMean;
+use super::measured::MeasuredError;
 use super::*;
 
 /// Four points: a speed series (500, 600, 700 rpm at 8 thou) and a gauge series (8, 12 thou at

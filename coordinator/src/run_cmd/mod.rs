@@ -1,0 +1,127 @@
+//! `tuftsweep run`: a whole sweep across worker processes, journalled so that nothing is lost,
+//! and `tuftsweep status`: where a sweep stands, from its journal.
+//!
+//! The command validates everything before it touches the output folder (sweep file, shrink,
+//! measured file), takes the folder's lock, prepares it (refusing a folder of another sweep),
+//! replays the journal, dispatches only the cases it does not hold, appends each finished case
+//! (fsync'ed) before its worker gets the next one, and writes the results from the journal.
+
+mod plan;
+mod sink;
+mod status;
+
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::Context;
+use shared::sweep::{CaseKey, CaseRecord, RunDir};
+
+use crate::cli::BadInput;
+use crate::dispatch::{dispatch, find_worker_exe, DispatchEnd, DispatchOptions};
+pub use plan::{plan, RunArgs, RunPlan};
+pub use status::status;
+
+pub(crate) fn bad(message: String) -> anyhow::Error {
+    anyhow::Error::new(BadInput).context(message)
+}
+
+/// The file holding the sweep's base case configuration for the workers.
+const WORKER_CONFIG: &str = "case-config.toml";
+/// The lock file of a run folder (held while a coordinator runs in it).
+pub const LOCK_FILE: &str = "lock";
+
+/// Runs the plan.
+pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
+    if plan.dry_run {
+        return plan::print_dry_run(plan);
+    }
+    let start = Instant::now();
+    let out = &plan.out;
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let _lock = lock(out)?;
+    let dir = RunDir::prepare(out, &plan.sweep, &plan.spec_text).map_err(|e| bad(e.to_string()))?;
+    let worker_config = out.join(WORKER_CONFIG);
+    write_atomically(&worker_config, &toml::to_string(&plan.sweep.spec.config)?)?;
+    let (journal, replay) = dir.open_journal()?;
+    if replay.dropped_bytes > 0 {
+        tracing::warn!(
+            dropped_bytes = replay.dropped_bytes,
+            "the journal's last record was torn (a crash while writing it): that case runs again"
+        );
+    }
+    let mut finished: std::collections::BTreeMap<CaseKey, CaseRecord> =
+        replay.records.into_iter().map(|r| (r.key, r)).collect();
+    let tasks = plan::tasks(&plan.sweep, &finished);
+    tracing::info!(
+        cases = plan.sweep.cases.len(),
+        already_done = plan.sweep.cases.len() - tasks.len(),
+        to_run = tasks.len(),
+        workers = plan.workers,
+        out = %out.display(),
+        "sweep"
+    );
+    let end = if tasks.is_empty() {
+        DispatchEnd::Completed
+    } else {
+        let mut opts = DispatchOptions::new(run_id(out)?, plan.workers, find_worker_exe()?, worker_config);
+        opts.max_retries = plan.max_retries;
+        opts.lease = plan.lease;
+        let mut s = sink::JournalSink::new(&plan.sweep, journal, plan.sweep.cases.len() - tasks.len());
+        let end = dispatch(tasks, &opts, &mut s)?;
+        finished.extend(s.into_records().into_iter().map(|r| (r.key, r)));
+        end
+    };
+    let results = sink::results(plan, &finished, start.elapsed().as_secs_f64());
+    crate::report::write_all(out, &results)?;
+    match end {
+        DispatchEnd::Completed => {
+            let failed = results.cases.iter().filter(|c| !c.is_done()).count();
+            tracing::info!(cases = results.cases.len(), failed, out = %out.display(), "sweep complete");
+            Ok(())
+        }
+        DispatchEnd::Interrupted { unfinished } => anyhow::bail!(
+            "interrupted: {unfinished} cases were not run; the {} finished ones are in {}. Run the same command again to resume.",
+            results.cases.len(),
+            dir.journal_path().display()
+        ),
+    }
+}
+
+/// The run folder's lock, held for the life of the coordinator: a second coordinator on the same
+/// folder is refused (the iceoryx2 server of the run would refuse it too, later).
+fn lock(out: &Path) -> anyhow::Result<std::fs::File> {
+    let path = out.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .with_context(|| format!("opening {}", path.display()))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => {
+            Err(bad(format!("{}: another tuftsweep run is using this folder", out.display())))
+        }
+        Err(std::fs::TryLockError::Error(e)) => Err(e).with_context(|| format!("locking {}", path.display())),
+    }
+}
+
+/// The run id: derived from the folder, so that a coordinator restarted after a crash uses the
+/// same iceoryx2 prefix (and its start-up cleanup removes what the crashed one left), while two
+/// sweeps into different folders never meet.
+fn run_id(out: &Path) -> anyhow::Result<String> {
+    let canonical = out.canonicalize().with_context(|| format!("resolving {}", out.display()))?;
+    // FNV-1a 64 of the path's bytes: stable across builds and platforms of one machine.
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in canonical.as_os_str().as_encoded_bytes() {
+        h = (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
+    }
+    Ok(format!("tsw-{h:016x}"))
+}
+
+/// Writes `text` to `path` through a temporary file and a rename.
+fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
+    let tmp = path.with_extension("toml.tmp");
+    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+}

@@ -1,0 +1,131 @@
+//! `tuftsweep run`'s arguments, validated into a plan before anything is written.
+
+use std::collections::BTreeMap;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use shared::protocol::CaseTask;
+use shared::sweep::{
+    CaseKey, CaseRecord, SweepPlan, SweepSpec, DEFAULT_SWEEP_NAME, DEFAULT_SWEEP_TOML, DRY_RUN_HEADER,
+};
+
+use super::bad;
+use crate::report::{read_measured, Measured};
+
+/// `tuftsweep run`'s raw arguments.
+#[derive(Clone, Debug)]
+pub struct RunArgs {
+    /// The sweep file; the embedded default (`sweeps/paper.toml`) when absent.
+    pub sweep: Option<PathBuf>,
+    /// The output folder.
+    pub out: Option<PathBuf>,
+    /// Worker processes; the number of cores when absent.
+    pub workers: Option<usize>,
+    /// Only tufts 0..N.
+    pub tufts: Option<u32>,
+    /// Only layers 1..=N.
+    pub layers: Option<u32>,
+    /// List the cases and their keys, run nothing.
+    pub dry_run: bool,
+    /// Measured W to compare with.
+    pub measured: Option<PathBuf>,
+    /// Retries of a failed case.
+    pub max_retries: u32,
+    /// Per-case lease, minutes.
+    pub lease_minutes: f64,
+}
+
+/// A validated run.
+#[derive(Clone, Debug)]
+pub struct RunPlan {
+    /// The sweep's points and cases.
+    pub sweep: SweepPlan,
+    /// The sweep file's text as given (stored in the run folder).
+    pub spec_text: String,
+    /// Where the sweep came from, for the report's title.
+    pub title: String,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Worker processes.
+    pub workers: usize,
+    /// List only.
+    pub dry_run: bool,
+    /// Measured W, read and checked.
+    pub measured: Option<Vec<Measured>>,
+    /// Retries of a failed case.
+    pub max_retries: u32,
+    /// Per-case lease.
+    pub lease: Duration,
+}
+
+/// Reads and checks everything the run needs; nothing is written.
+pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
+    let (spec, spec_text, title) = match &a.sweep {
+        Some(p) => {
+            let (spec, text) = SweepSpec::load(p).map_err(|e| bad(e.to_string()))?;
+            (spec, text, p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()))
+        }
+        None => (SweepSpec::default_sweep(), DEFAULT_SWEEP_TOML.to_owned(), DEFAULT_SWEEP_NAME.to_owned()),
+    };
+    let sweep = spec.plan(a.tufts, a.layers).map_err(|e| bad(e.to_string()))?;
+    let workers = match a.workers {
+        Some(0) => return Err(bad("--workers: expected at least 1, found 0".to_owned())),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    if !(a.lease_minutes.is_finite() && a.lease_minutes > 0.0) {
+        return Err(bad(format!("--lease-minutes: expected a positive number, found {}", a.lease_minutes)));
+    }
+    let out = match (&a.out, a.dry_run) {
+        (Some(o), _) => o.clone(),
+        (None, true) => PathBuf::new(),
+        (None, false) => return Err(bad("--out: the output folder is required (except with --dry-run)".to_owned())),
+    };
+    let measured = match &a.measured {
+        Some(p) => Some(read_measured(p).map_err(|e| bad(e.to_string()))?),
+        None => None,
+    };
+    Ok(RunPlan {
+        sweep,
+        spec_text,
+        title,
+        out,
+        workers,
+        dry_run: a.dry_run,
+        measured,
+        max_retries: a.max_retries,
+        lease: Duration::from_secs_f64(60.0 * a.lease_minutes),
+    })
+}
+
+/// The cases of the plan the journal does not hold, in key order.
+pub fn tasks(sweep: &SweepPlan, finished: &BTreeMap<CaseKey, CaseRecord>) -> Vec<CaseTask> {
+    sweep
+        .cases
+        .iter()
+        .filter(|c| !finished.contains_key(&c.key))
+        .map(|c| {
+            let p = sweep.point(c);
+            CaseTask {
+                key: c.key.0,
+                point: c.point,
+                tuft: c.tuft,
+                layer: c.layer,
+                attempt: 0,
+                speed_rpm: p.speed_rpm,
+                gauge_thou: p.gauge_thou,
+            }
+        })
+        .collect()
+}
+
+/// `--dry-run`: the cases and their keys on stdout.
+pub fn print_dry_run(plan: &RunPlan) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "{DRY_RUN_HEADER}")?;
+    for line in plan.sweep.dry_run() {
+        writeln!(out, "{line}")?;
+    }
+    Ok(())
+}

@@ -1,0 +1,140 @@
+//! The run's sink (every finished case appended to the journal, fsync'ed, before its worker is
+//! answered; progress lines through `tracing`) and the results read back from the journal.
+
+use std::collections::{BTreeMap, HashMap};
+
+use shared::journal::Journal;
+use shared::protocol::{reason_from_code, CaseOutcome, CaseTask};
+use shared::sweep::{reason_name, CaseKey, CasePlan, CaseRecord, CaseStatus, SweepPlan};
+
+use super::plan::RunPlan;
+use crate::dispatch::{Progress, Sink};
+use crate::report::{CaseRow, PointInfo, RunResults, STATUS_DONE, STATUS_FAILED};
+
+/// Appends finished cases to the journal.
+pub struct JournalSink<'a> {
+    cases: HashMap<u64, &'a CasePlan>,
+    journal: Journal<CaseRecord>,
+    records: Vec<CaseRecord>,
+    /// Cases the journal held before this dispatch.
+    before: usize,
+    total: usize,
+}
+
+impl<'a> JournalSink<'a> {
+    /// A sink for the cases of `sweep`, `before` of which the journal holds already.
+    pub fn new(sweep: &'a SweepPlan, journal: Journal<CaseRecord>, before: usize) -> Self {
+        let cases = sweep.cases.iter().map(|c| (c.key.0, c)).collect();
+        Self { cases, journal, records: Vec::new(), before, total: sweep.cases.len() }
+    }
+
+    /// The records appended by this dispatch.
+    pub fn into_records(self) -> Vec<CaseRecord> {
+        self.records
+    }
+}
+
+/// The journal record of an outcome.
+pub fn record(case: &CasePlan, o: &CaseOutcome, worker: u32, attempts: u32) -> CaseRecord {
+    if o.is_failed() {
+        let failure = o.failure.as_str();
+        let failure = if failure.is_empty() { "failed without a message" } else { failure };
+        return CaseRecord::failed(case, failure.to_owned(), attempts, worker);
+    }
+    CaseRecord {
+        key: case.key,
+        point: case.point,
+        tuft: case.tuft,
+        layer: case.layer,
+        status: CaseStatus::Done,
+        failure: None,
+        attempts,
+        worker,
+        w_percent: o.w_percent,
+        carded: o.carded,
+        reason: reason_from_code(o.reason).map_or("unknown", reason_name).to_owned(),
+        seconds: o.seconds,
+        substeps: o.substeps,
+        solves: o.solves,
+        newton_iterations: o.newton_iterations,
+        pgs_sweeps: o.pgs_sweeps,
+        fallbacks: o.fallbacks,
+        not_converged: o.not_converged,
+        worst_error: o.worst_error,
+        penetration: o.penetration,
+    }
+}
+
+impl Sink for JournalSink<'_> {
+    fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()> {
+        let case = self
+            .cases
+            .get(&task.key)
+            .ok_or_else(|| anyhow::anyhow!("a worker returned case {:016x}, which is not in the sweep", task.key))?;
+        let r = record(case, outcome, worker, attempts);
+        if r.status == CaseStatus::Failed {
+            tracing::warn!(key = %r.key, attempts, failure = r.failure.as_deref().unwrap_or(""), "case failed");
+        }
+        self.journal.append(&r)?;
+        self.records.push(r);
+        Ok(())
+    }
+
+    fn progress(&mut self, p: &Progress) {
+        let done = self.before + p.done;
+        tracing::info!(
+            done,
+            total = self.total,
+            percent = format!("{:.1}", 100.0 * done as f64 / self.total.max(1) as f64),
+            rate = format!("{:.2}/s", p.rate),
+            eta = p.eta.map_or_else(|| "?".to_owned(), |d| format!("{:.0} s", d.as_secs_f64())),
+            failed = p.failed,
+            workers = p.live_workers,
+            "progress"
+        );
+    }
+}
+
+/// The results of the plan's cases that the journal holds, in case-key order.
+pub fn results(plan: &RunPlan, finished: &BTreeMap<CaseKey, CaseRecord>, wall_seconds: f64) -> RunResults {
+    let sweep = &plan.sweep;
+    let cases = sweep.cases.iter().filter_map(|c| finished.get(&c.key)).map(row).collect();
+    RunResults {
+        title: plan.title.clone(),
+        config_toml: sweep.spec.to_toml(),
+        config_hash: format!("{:016x}", sweep.config_hash()),
+        points: sweep
+            .points
+            .iter()
+            .map(|p| PointInfo { speed_rpm: p.speed_rpm, gauge_thou: p.gauge_thou, series: p.series.clone() })
+            .collect(),
+        cases,
+        measured: plan.measured.clone(),
+        wall_seconds,
+        workers: plan.workers,
+    }
+}
+
+fn row(r: &CaseRecord) -> CaseRow {
+    CaseRow {
+        key: r.key.to_string(),
+        point: r.point,
+        tuft: r.tuft,
+        layer: r.layer,
+        status: if r.status == CaseStatus::Done { STATUS_DONE } else { STATUS_FAILED }.to_owned(),
+        failure: r.failure.clone(),
+        w_percent: r.w_percent,
+        carded: r.carded,
+        reason: r.reason.clone(),
+        seconds: r.seconds,
+        worker: r.worker,
+        attempts: r.attempts,
+        solves: r.solves,
+        newton_iterations: r.newton_iterations,
+        pgs_sweeps: r.pgs_sweeps,
+        fallbacks: r.fallbacks,
+        not_converged: r.not_converged,
+        worst_error: r.worst_error,
+        penetration: r.penetration,
+    }
+}
