@@ -6,3 +6,4 @@
 mod case_cli;
 mod common;
 mod lcp_cli;
+mod sweep_cli;
