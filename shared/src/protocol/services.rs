@@ -241,6 +241,24 @@ pub fn remove_stale_nodes(config: &Config) -> Result<usize, ProtocolError> {
     Ok(cleaned)
 }
 
+/// Removes the one file iceoryx2 leaves in `/dev/shm` per prefix after every node of it is gone
+/// (the node management's `…_node.<version>.global_mgmt`, 16 bytes), so that a finished run
+/// leaves nothing behind. Call only when no node of the run is alive (the dispatch has returned
+/// and its workers are reaped); returns how many files were removed.
+pub fn remove_run_leftovers(run: &RunId) -> usize {
+    let prefix = format!("{}_", run.as_str());
+    let Ok(entries) = std::fs::read_dir("/dev/shm") else { return 0 };
+    entries
+        .flatten()
+        .filter(|e| {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            name.starts_with(&prefix) && name.ends_with(".global_mgmt")
+        })
+        .filter(|e| std::fs::remove_file(e.path()).is_ok())
+        .count()
+}
+
 /// The names of the run's nodes that are alive now.
 pub fn alive_node_names(config: &Config) -> Result<std::collections::BTreeSet<String>, ProtocolError> {
     let mut names = std::collections::BTreeSet::new();
