@@ -77,6 +77,13 @@ fn a_fibre_struck_within_a_step_does_not_pass_through_others() {
     assert_invariants(&case(&["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "38"]));
 }
 
+/// Regression: a clump of carded fibres at one tooth stayed 0.13 d_f deep after the contact
+/// post-stabilisation's 4 passes; it now runs up to 16.
+#[test]
+fn a_clump_of_carded_fibres_is_pulled_apart() {
+    assert_invariants(&case(&["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "36"]));
+}
+
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the
 /// dynamics' accuracy (the layer rule, the snapshot's shape).
 fn coarse_config(tag: &str) -> String {

@@ -113,6 +113,10 @@ pub struct Scene {
     pub retried: u32,
 }
 
+/// Gauss–Seidel passes at most of the contact post-stabilisation (it stops once no pair is
+/// deeper than allowed).
+const CONTACT_PROJECTION_PASSES: usize = 16;
+
 fn lap(t: &mut Instant) -> f64 {
     let now = Instant::now();
     let s = (now - *t).as_secs_f64();
@@ -605,7 +609,8 @@ impl Scene {
     /// passes. Velocities are not touched, so no momentum is injected.
     fn project_contacts(&mut self) {
         let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
-        for _ in 0..4 {
+        // Clumps of carded fibres at one tooth need more than a few passes (4 left 0.13–0.20 d_f).
+        for _ in 0..CONTACT_PROJECTION_PASSES {
             let mut any = false;
             for &[fi, si, fj, sj] in &self.pairs {
                 let (a0, a1) = self.fibres[fi][si].ends(l);
