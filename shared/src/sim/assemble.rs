@@ -291,38 +291,51 @@ pub fn accumulate(contacts: &[ContactRows], set: &[usize], z: &[f64], p: &mut [D
     }
 }
 
+/// Three fibres and five contacts for tests: contacts sharing fibres, one between the same two
+/// fibres twice, one of a fibre with itself; fibre 1 kinematic. `vy`: each fibre's y velocity.
+#[cfg(test)]
+pub(crate) struct TestScene {
+    pub dynamics: Vec<ChainDynamics>,
+    pub dynamic: [bool; 3],
+    pub contacts: Vec<ContactRows>,
+}
+
+#[cfg(test)]
+pub(crate) fn test_scene(vy: [f64; 3]) -> TestScene {
+    use super::chain::{chain_dynamics, segments_from_points, SegmentInertia};
+    let m = SegmentInertia { mass: 0.156, inertia_perp: 0.013, length: 1.0 };
+    let chain = |y: f64, z: f64, vy: f64| {
+        let pts: Vec<Vector3<f64>> = (0..4).map(|k| Vector3::new(f64::from(k), y + 0.1 * f64::from(k), z)).collect();
+        segments_from_points(&pts, Vector3::new(1.0, vy, 0.0))
+    };
+    let fibres = [chain(0.0, 0.0, vy[0]), chain(0.012, 0.0, vy[1]), chain(-0.012, 0.01, vy[2])];
+    let dynamics: Vec<ChainDynamics> = fibres.iter().map(|f| chain_dynamics(f, &m, None, 0.02, 0.2, 0.0)).collect();
+    let mk = |fa: usize, sa: usize, fb: usize, sb: usize, n: Vector3<f64>| {
+        let (a, b) = (&fibres[fa][sa], &fibres[fb][sb]);
+        ContactRows::new([fa, fb], [sa, sb], [a, b], [a.centre, b.centre], n.normalize(), 0.001, 0.3, 4)
+    };
+    let contacts = vec![
+        mk(0, 0, 1, 0, Vector3::new(0.0, 1.0, 0.0)),
+        mk(0, 2, 2, 1, Vector3::new(0.0, -1.0, 0.5)),
+        mk(2, 0, 1, 2, Vector3::new(0.0, 1.0, 1.0)),
+        mk(0, 1, 2, 2, Vector3::new(0.2, -1.0, 0.0)),
+        // A fibre touching itself (segments 0 and 2): both sides on one fibre.
+        mk(2, 0, 2, 2, Vector3::new(0.0, 0.3, 1.0)),
+    ];
+    TestScene { dynamics, dynamic: [true, false, true], contacts }
+}
+
 #[cfg(test)]
 mod tests {
     use nalgebra::DMatrix;
 
     use super::*;
-    use crate::sim::chain::{chain_dynamics, segments_from_points, SegmentInertia};
 
     /// The column-by-column assembly equals W = J A Jᵀ formed densely, with the cone's entries,
     /// for contacts sharing fibres (and one contact between the same two fibres twice).
     #[test]
     fn assembly_equals_dense_delassus() {
-        let m = SegmentInertia { mass: 0.156, inertia_perp: 0.013, length: 1.0 };
-        let chain = |y: f64, z: f64| {
-            let pts: Vec<Vector3<f64>> =
-                (0..4).map(|k| Vector3::new(f64::from(k), y + 0.1 * f64::from(k), z)).collect();
-            segments_from_points(&pts, Vector3::new(1.0, 0.0, 0.0))
-        };
-        let fibres = [chain(0.0, 0.0), chain(0.012, 0.0), chain(-0.012, 0.01)];
-        let dynamics: Vec<ChainDynamics> = fibres.iter().map(|f| chain_dynamics(f, &m, None, 0.02, 0.2, 0.0)).collect();
-        let dynamic = [true, false, true];
-        let mk = |fa: usize, sa: usize, fb: usize, sb: usize, n: Vector3<f64>| {
-            let (a, b) = (&fibres[fa][sa], &fibres[fb][sb]);
-            ContactRows::new([fa, fb], [sa, sb], [a, b], [a.centre, b.centre], n.normalize(), 0.001, 0.3, 4)
-        };
-        let contacts = vec![
-            mk(0, 0, 1, 0, Vector3::new(0.0, 1.0, 0.0)),
-            mk(0, 2, 2, 1, Vector3::new(0.0, -1.0, 0.5)),
-            mk(2, 0, 1, 2, Vector3::new(0.0, 1.0, 1.0)),
-            mk(0, 1, 2, 2, Vector3::new(0.2, -1.0, 0.0)),
-            // A fibre touching itself (segments 0 and 2): both sides on one fibre.
-            mk(2, 0, 2, 2, Vector3::new(0.0, 0.3, 1.0)),
-        ];
+        let TestScene { dynamics, dynamic, contacts } = test_scene([0.0; 3]);
         let set = [0, 1, 2, 3, 4];
         let offsets = [0.1, 0.2, 0.3, 0.4, 0.5];
         let terms = FibreTerms { dynamics: &dynamics, dynamic: &dynamic };

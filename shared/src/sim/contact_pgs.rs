@@ -211,39 +211,17 @@ pub fn solve(
 
 #[cfg(test)]
 mod tests {
-    use nalgebra::Vector3;
-
     use super::*;
     use crate::lcp::policy::solve_warm;
     use crate::lcp::SolveOptions;
-    use crate::sim::assemble::assemble;
-    use crate::sim::chain::{chain_dynamics, segments_from_points, ChainDynamics, SegmentInertia};
+    use crate::sim::assemble::{assemble, test_scene, TestScene};
 
     /// On a scene of three fibres with five contacts (one of a fibre with itself, one fibre
     /// kinematic, closing and separating contacts), the matrix-free answer is a certified
     /// solution of the assembled LCP, and agrees with assembled PGS's.
     #[test]
     fn matrix_free_pgs_solves_the_assembled_lcp() {
-        let m = SegmentInertia { mass: 0.156, inertia_perp: 0.013, length: 1.0 };
-        let chain = |y: f64, z: f64, vy: f64| {
-            let pts: Vec<Vector3<f64>> =
-                (0..4).map(|k| Vector3::new(f64::from(k), y + 0.1 * f64::from(k), z)).collect();
-            segments_from_points(&pts, Vector3::new(1.0, vy, 0.0))
-        };
-        let fibres = [chain(0.0, 0.0, 0.5), chain(0.012, 0.0, -0.5), chain(-0.012, 0.01, 1.0)];
-        let dynamics: Vec<ChainDynamics> = fibres.iter().map(|f| chain_dynamics(f, &m, None, 0.02, 0.2, 0.0)).collect();
-        let dynamic = [true, false, true];
-        let mk = |fa: usize, sa: usize, fb: usize, sb: usize, n: Vector3<f64>| {
-            let (a, b) = (&fibres[fa][sa], &fibres[fb][sb]);
-            ContactRows::new([fa, fb], [sa, sb], [a, b], [a.centre, b.centre], n.normalize(), 0.001, 0.3, 4)
-        };
-        let contacts = vec![
-            mk(0, 0, 1, 0, Vector3::new(0.0, 1.0, 0.0)),
-            mk(0, 2, 2, 1, Vector3::new(0.0, -1.0, 0.5)),
-            mk(2, 0, 1, 2, Vector3::new(0.0, 1.0, 1.0)),
-            mk(0, 1, 2, 2, Vector3::new(0.2, -1.0, 0.0)),
-            mk(2, 0, 2, 2, Vector3::new(0.0, 0.3, 1.0)),
-        ];
+        let TestScene { dynamics, dynamic, contacts } = test_scene([0.5, -0.5, 1.0]);
         let set = [0, 1, 2, 3, 4];
         let offsets = [-0.5, 0.2, -0.3, 0.4, -0.1];
         let terms = FibreTerms { dynamics: &dynamics, dynamic: &dynamic };
