@@ -84,6 +84,14 @@ fn a_clump_of_carded_fibres_is_pulled_apart() {
     assert_invariants(&case(&["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "36"]));
 }
 
+/// Regression: an anchor error left by a violent step was closed in the next, finely split, one
+/// at error / h (hundreds of mm/ms): 0.33 rad in a step, 0.26 d_f overlaps, a carded point 58 µm
+/// off its tooth. The correction speed is now bounded by the tooth speed.
+#[test]
+fn an_anchor_error_is_closed_without_a_jerk() {
+    assert_invariants(&case(&["--speed", "500", "--gauge", "8", "--tuft", "0", "--layer", "21"]));
+}
+
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the
 /// dynamics' accuracy (the layer rule, the snapshot's shape).
 fn coarse_config(tag: &str) -> String {

@@ -105,6 +105,13 @@ pub struct Anchor {
     pub along: f64,
     /// Where the point must be at the end of the sub-step, mm.
     pub target: Vector3<f64>,
+    /// The target's velocity, mm/ms.
+    pub velocity: Vector3<f64>,
+    /// The fastest the point is driven to close an error (its distance from where the target
+    /// was at the step's start), mm/ms [R: the tooth speed]. Without a limit, an error left by
+    /// a violent step is closed in the next one at error / h, which in a finely split step is
+    /// hundreds of mm/ms and spins the fibre (measured: 0.33 rad in one step, 0.26 d_f overlaps).
+    pub max_correction: f64,
 }
 
 impl Anchor {
@@ -233,7 +240,10 @@ pub fn chain_dynamics(
         let r = an.along * segs[s].axis;
         g.fixed_view_mut::<3, 3>(o, 6 * s).copy_from(&Matrix3::identity());
         g.fixed_view_mut::<3, 3>(o, 6 * s + 3).copy_from(&(-skew(&r)));
-        b.fixed_rows_mut::<3>(o).copy_from(&((an.target - an.position(segs)) / h));
+        let correction = (an.target - an.position(segs)) / h - an.velocity;
+        let speed = correction.norm();
+        let correction = if speed > an.max_correction { correction * (an.max_correction / speed) } else { correction };
+        b.fixed_rows_mut::<3>(o).copy_from(&(an.velocity + correction));
     }
     // Stage 1, the joints, exactly: A_j = M⁻¹ − M⁻¹G_jᵀ S_j⁻¹ G_j M⁻¹ (G_j A_j = 0).
     let jr = 3 * joints;
@@ -298,6 +308,24 @@ mod tests {
         assert!(e.min() > -1e-9 * e.max(), "{e}");
     }
 
+    /// An anchored point far from its target closes the error no faster than `max_correction`
+    /// on top of the target's own velocity.
+    #[test]
+    fn an_anchor_closes_a_large_error_at_a_bounded_speed() {
+        let segs = chain();
+        let velocity = Vector3::new(4.9, 0.0, 0.0);
+        let h = 1e-4;
+        // 50 µm off, to be closed in one step of 0.1 µs: 500 mm/ms without the limit.
+        let target = segs[2].centre + 0.25 * segs[2].axis + h * velocity + Vector3::new(0.0, 0.05, 0.0);
+        let an = Anchor { segment: 2, along: 0.25, target, velocity, max_correction: 15.0 };
+        let d = chain_dynamics(&segs, &M, Some(&an), h, 0.2, 0.0);
+        let mut s2 = segs.clone();
+        set_velocities(&mut s2, &d.v_free);
+        let v = s2[2].point_velocity(&(0.25 * segs[2].axis));
+        assert!(((v - velocity).norm() - 15.0).abs() < 1e-6, "{v}");
+        assert!((v - velocity).normalize().y > 1.0 - 1e-9, "towards the target: {v}");
+    }
+
     /// An anchored point gets the prescribed velocity; the rest of the chain follows by the
     /// joints only.
     #[test]
@@ -305,7 +333,7 @@ mod tests {
         let segs = chain();
         let velocity = Vector3::new(4.9, 0.0, 0.0);
         let target = segs[2].centre + 0.25 * segs[2].axis + 0.02 * velocity;
-        let an = Anchor { segment: 2, along: 0.25, target };
+        let an = Anchor { segment: 2, along: 0.25, target, velocity: Vector3::zeros(), max_correction: f64::INFINITY };
         let d = chain_dynamics(&segs, &M, Some(&an), 0.02, 0.2, 0.0);
         let mut s2 = segs.clone();
         set_velocities(&mut s2, &d.v_free);

@@ -325,10 +325,20 @@ impl Scene {
     /// The anchor of fibre f, if any, with its target at time t.
     fn anchor(&self, f: usize, t: f64) -> Option<Anchor> {
         match self.roles[f] {
-            Role::Gripped(g) => {
-                Some(Anchor { segment: g.segment, along: g.along, target: g.target(t, self.params.feed_speed) })
-            }
-            Role::Carded(h) => Some(Anchor { segment: h.segment, along: h.along, target: self.card_target(&h, t) }),
+            Role::Gripped(g) => Some(Anchor {
+                segment: g.segment,
+                along: g.along,
+                target: g.target(t, self.params.feed_speed),
+                velocity: Vector3::new(self.params.feed_speed, 0.0, 0.0),
+                max_correction: self.teeth.speed,
+            }),
+            Role::Carded(h) => Some(Anchor {
+                segment: h.segment,
+                along: h.along,
+                target: self.card_target(&h, t),
+                velocity: Vector3::new(self.teeth.speed, 0.0, 0.0),
+                max_correction: self.teeth.speed,
+            }),
             Role::Held | Role::Free | Role::Withdrawn(_) => None,
         }
     }
@@ -654,6 +664,16 @@ impl Scene {
                 s.integrate(h);
             }
             let drift = project_joints(&mut self.fibres[f], l) / l;
+            if drift > 0.01 {
+                tracing::debug!(
+                    step = self.steps,
+                    fibre = f,
+                    drift,
+                    h,
+                    role = self.roles[f].name(),
+                    "large joint drift"
+                );
+            }
             let inv = &mut self.invariants;
             inv.joint_drift = inv.joint_drift.max(drift);
             inv.joint_separation = inv.joint_separation.max(joint_separation(&self.fibres[f], l) / l);
