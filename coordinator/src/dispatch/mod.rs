@@ -100,7 +100,13 @@ pub enum DispatchEnd {
 /// once (unless interrupted). Returns when all are done or a stop was requested, with every
 /// worker told to stop and reaped.
 pub fn dispatch(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
-    ipc::run(tasks, opts, sink)
+    let end = ipc::run(tasks, opts, sink);
+    // Every node of the run is gone now (the loop's are dropped, its workers reaped); iceoryx2
+    // leaves one small file per prefix, removed here so that no dispatch leaves anything behind.
+    if let Ok(run) = shared::protocol::RunId::new(&opts.run_id) {
+        shared::protocol::remove_run_leftovers(&run);
+    }
+    end
 }
 
 /// The worker executable: `$TUFTSWEEP_WORKER` if set, else `tuftsweep-worker` beside the running

@@ -63,16 +63,11 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     let end = if tasks.is_empty() {
         DispatchEnd::Completed
     } else {
-        let id = run_id(out)?;
-        let mut opts = DispatchOptions::new(id.clone(), plan.workers, find_worker_exe()?, worker_config);
+        let mut opts = DispatchOptions::new(run_id(out)?, plan.workers, find_worker_exe()?, worker_config);
         opts.max_retries = plan.max_retries;
         opts.lease = plan.lease;
         let mut s = sink::JournalSink::new(&plan.sweep, journal, plan.sweep.cases.len() - tasks.len());
         let end = dispatch(tasks, &opts, &mut s)?;
-        // Every node of the run is gone now; iceoryx2 leaves one small file per prefix.
-        if let Ok(run) = shared::protocol::RunId::new(&id) {
-            shared::protocol::remove_run_leftovers(&run);
-        }
         finished.extend(s.into_records().into_iter().map(|r| (r.key, r)));
         end
     };
