@@ -1,11 +1,8 @@
 //! Uniform-grid broad phase [C]: every segment's bounding box, padded by its radius plus the
 //! contact margin, is entered into the grid cells it overlaps; two segments are a candidate pair
-//! when their padded boxes overlap. A pair is reported once, from the cell that holds the lower
-//! corner of the two boxes' intersection, so no de-duplication set is needed. Segments of one
+//! when their padded boxes overlap. A pair is reported once: a query marks the boxes it has met. Segments of one
 //! fibre that share a joint (adjacent) are never paired (MODEL.md §7). Output is sorted: the same
 //! scene gives the same pairs in the same order.
-
-use std::collections::HashMap;
 
 use nalgebra::Vector3;
 
@@ -32,54 +29,109 @@ impl Aabb {
     fn of(s: &Segment, pad: f64) -> Self {
         Self { lo: s.a.inf(&s.b).add_scalar(-pad), hi: s.a.sup(&s.b).add_scalar(pad) }
     }
+    fn finite(&self) -> bool {
+        self.lo.iter().chain(self.hi.iter()).all(|x| x.is_finite())
+    }
     fn overlaps(&self, o: &Aabb) -> bool {
         (0..3).all(|k| self.lo[k] <= o.hi[k] && o.lo[k] <= self.hi[k])
     }
 }
 
-/// Every box entered into each grid cell it overlaps.
-fn grid_of(boxes: &[Aabb], cell: f64) -> HashMap<[i64; 3], Vec<usize>> {
-    let mut grid: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
-    for (i, b) in boxes.iter().enumerate() {
-        let (lo, hi) = (cell_of(&b.lo, cell), cell_of(&b.hi, cell));
+/// The boxes entered into every cell of a dense grid that they overlap, stored by cell (counting
+/// sort: `start[c]..start[c + 1]` indexes `items`). The grid spans the boxes' cells; when that
+/// would be more than [`MAX_CELLS_PER_BOX`] cells a box, the cell size is doubled until it is not
+/// (a coarser grid finds the same pairs, only more slowly). (Cells sized per axis to the boxes'
+/// mean extents were measured slower on a carded case: the tuft's boxes are not thin.)
+struct Grid {
+    cell: Vector3<f64>,
+    lo: [i64; 3],
+    dims: [i64; 3],
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+/// Cells the grid may have per box (and at least 4096): keeps the grid's memory linear in the
+/// scene while fibres carded far away spread the boxes over a long stretch.
+const MAX_CELLS_PER_BOX: usize = 64;
+
+impl Grid {
+    fn new(boxes: &[Aabb], largest: f64) -> Self {
+        let mut cell = Vector3::repeat(largest);
+        let (lo, dims) = loop {
+            let (mut lo, mut hi) = ([i64::MAX; 3], [i64::MIN; 3]);
+            for b in boxes.iter().filter(|b| b.finite()) {
+                let (a, c) = (cell_of(&b.lo, &cell), cell_of(&b.hi, &cell));
+                for k in 0..3 {
+                    lo[k] = lo[k].min(a[k]);
+                    hi[k] = hi[k].max(c[k]);
+                }
+            }
+            if lo[0] > hi[0] {
+                break ([0; 3], [0; 3]);
+            }
+            let dims = [0, 1, 2].map(|k| hi[k] - lo[k] + 1);
+            let cells = dims.iter().map(|&d| d as f64).product::<f64>();
+            if cells <= (MAX_CELLS_PER_BOX * boxes.len()).max(4096) as f64 {
+                break (lo, dims);
+            }
+            cell *= 2.0;
+        };
+        let mut grid = Self { cell, lo, dims, start: Vec::new(), items: Vec::new() };
+        let n = (dims[0] * dims[1] * dims[2]) as usize;
+        let mut count = vec![0u32; n + 1];
+        for b in boxes {
+            grid.for_cells(b, |c| count[c + 1] += 1);
+        }
+        for c in 0..n {
+            count[c + 1] += count[c];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0u32; count[n] as usize];
+        for (i, b) in boxes.iter().enumerate() {
+            grid.for_cells(b, |c| {
+                items[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+            });
+        }
+        (grid.start, grid.items) = (count, items);
+        grid
+    }
+
+    /// Calls `f` with the index of every cell that box `b` overlaps, in x, y, z order (none for a
+    /// box with a non-finite coordinate: such a segment is in no pair).
+    fn for_cells(&self, b: &Aabb, mut f: impl FnMut(usize)) {
+        if !b.finite() {
+            return;
+        }
+        let (lo, hi) = (cell_of(&b.lo, &self.cell), cell_of(&b.hi, &self.cell));
         for x in lo[0]..=hi[0] {
             for y in lo[1]..=hi[1] {
                 for z in lo[2]..=hi[2] {
-                    grid.entry([x, y, z]).or_default().push(i);
+                    f(self.index([x, y, z]));
                 }
             }
         }
     }
-    grid
+
+    fn index(&self, c: [i64; 3]) -> usize {
+        let [x, y, z] = [0, 1, 2].map(|k| c[k] - self.lo[k]);
+        ((x * self.dims[1] + y) * self.dims[2] + z) as usize
+    }
+
+    fn members(&self, cell: usize) -> &[u32] {
+        &self.items[self.start[cell] as usize..self.start[cell + 1] as usize]
+    }
 }
 
-fn cell_of(p: &Vector3<f64>, size: f64) -> [i64; 3] {
-    [(p.x / size).floor() as i64, (p.y / size).floor() as i64, (p.z / size).floor() as i64]
+fn cell_of(p: &Vector3<f64>, size: &Vector3<f64>) -> [i64; 3] {
+    [(p.x / size.x).floor() as i64, (p.y / size.y).floor() as i64, (p.z / size.z).floor() as i64]
 }
 
 /// Candidate pairs (i < j, indices into `segments`) whose boxes padded by `pad` (radius + margin,
-/// mm) overlap, excluding adjacent segments of one fibre. `cell` is the grid spacing (mm; about
-/// the segment length is a good choice).
+/// mm) overlap, excluding adjacent segments of one fibre. `cell` is the largest grid spacing (mm;
+/// about the segment length is a good choice; the grid adapts below it to the boxes' sizes).
 pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize, usize)> {
-    let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
-    let grid = grid_of(&boxes, cell);
-    let mut pairs = Vec::new();
-    for (key, members) in &grid {
-        for (k, &i) in members.iter().enumerate() {
-            for &j in &members[k + 1..] {
-                let (bi, bj) = (&boxes[i], &boxes[j]);
-                if !bi.overlaps(bj) || adjacent(&segments[i], &segments[j]) {
-                    continue;
-                }
-                // Report from the cell holding the lower corner of the intersection only.
-                if cell_of(&bi.lo.sup(&bj.lo), cell) == *key {
-                    pairs.push((i.min(j), i.max(j)));
-                }
-            }
-        }
-    }
-    pairs.sort_unstable();
-    pairs
+    candidate_pairs_of(segments, &vec![true; segments.len()], pad, cell)
 }
 
 /// The candidate pairs of [`candidate_pairs`] that involve at least one segment with
@@ -87,30 +139,25 @@ pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize,
 /// segments only (a scene where few fibres move pays for those few).
 pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell: f64) -> Vec<(usize, usize)> {
     let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
-    let grid = grid_of(&boxes, cell);
+    let grid = Grid::new(&boxes, cell);
     let mut pairs = Vec::new();
+    // `seen[j] == i + 1`: j already met while querying i (a pair shares several cells).
+    let mut seen = vec![0u32; boxes.len()];
     for (i, bi) in boxes.iter().enumerate().filter(|&(i, _)| active[i]) {
-        let (lo, hi) = (cell_of(&bi.lo, cell), cell_of(&bi.hi, cell));
-        for x in lo[0]..=hi[0] {
-            for y in lo[1]..=hi[1] {
-                for z in lo[2]..=hi[2] {
-                    let Some(members) = grid.get(&[x, y, z]) else { continue };
-                    for &j in members {
-                        // A pair of two active segments is found from both; keep it from the lower.
-                        if j == i || (active[j] && j < i) {
-                            continue;
-                        }
-                        let bj = &boxes[j];
-                        if !bi.overlaps(bj) || adjacent(&segments[i], &segments[j]) {
-                            continue;
-                        }
-                        if cell_of(&bi.lo.sup(&bj.lo), cell) == [x, y, z] {
-                            pairs.push((i.min(j), i.max(j)));
-                        }
-                    }
+        let stamp = i as u32 + 1;
+        grid.for_cells(bi, |at| {
+            for &j in grid.members(at) {
+                let j = j as usize;
+                // A pair of two active segments is found from both; keep it from the lower.
+                if seen[j] == stamp || j == i || (active[j] && j < i) {
+                    continue;
+                }
+                seen[j] = stamp;
+                if bi.overlaps(&boxes[j]) && !adjacent(&segments[i], &segments[j]) {
+                    pairs.push((i.min(j), i.max(j)));
                 }
             }
-        }
+        });
     }
     pairs.sort_unstable();
     pairs
@@ -197,6 +244,19 @@ mod tests {
                 assert_eq!(candidate_pairs_of(&scene, &active, 0.05, cell), expect, "seed {seed}, cell {cell}");
             }
         }
+    }
+
+    /// A segment far away coarsens the grid (same pairs); a non-finite one is in no pair and
+    /// does not stop the others being found.
+    #[test]
+    fn far_and_non_finite_segments() {
+        let mut scene = random_scene(7, 60);
+        let expect = brute_force(&scene, 0.016);
+        let far = Vector3::new(1e7, -3e6, 5e5);
+        scene.push(Segment { fibre: 999, index: 0, a: far, b: far + Vector3::x() });
+        assert_eq!(candidate_pairs(&scene, 0.016, 1.0), expect);
+        scene.push(Segment { fibre: 1000, index: 0, a: Vector3::repeat(f64::NAN), b: Vector3::repeat(f64::INFINITY) });
+        assert_eq!(candidate_pairs(&scene, 0.016, 1.0), expect);
     }
 
     #[test]

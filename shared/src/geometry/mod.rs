@@ -6,7 +6,7 @@
 
 pub mod segment_segment;
 
-pub use segment_segment::{capsule_gap, closest_points, contact_normal, ClosestPoints};
+pub use segment_segment::{apart_beyond, capsule_gap, closest_points, contact_normal, ClosestPoints};
 
 /// The scalar type of all geometry (`f64`, as everywhere in the crate).
 pub type Real = f64;

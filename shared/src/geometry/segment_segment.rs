@@ -56,7 +56,9 @@ fn scaled(points: [Vector3<Real>; 4]) -> ([Vector3<Real>; 4], Real) {
     let m = points.iter().fold(0.0, |m: Real, v| m.max(v.amax()));
     // The exponent bits alone are 2^⌊log₂ m⌋ for normal m, and 0 for m = 0 or subnormal.
     let scale = Real::from_bits(m.to_bits() & 0x7ff0_0000_0000_0000).max(Real::MIN_POSITIVE);
-    (points.map(|v| v / scale), scale)
+    // 1 / 2^k is exact (down to 2^-1074), so this product is the quotient, rounded the same way.
+    let inverse = 1.0 / scale;
+    (points.map(|v| v * inverse), scale)
 }
 
 /// The parameter of the point of the segment from the origin to `d` nearest to `v`, clamped to [0, 1].
@@ -103,6 +105,24 @@ pub fn closest_points(p0: Vector3<Real>, p1: Vector3<Real>, q0: Vector3<Real>, q
     // The lerp form is exact at both ends, so a touching pair of end points is at distance exactly 0.
     let (a, b) = (g[0] * (1.0 - s) + g[1] * s, g[2] * (1.0 - t) + g[3] * t);
     ClosestPoints { s, t, point_a: a * scale, point_b: b * scale, distance: (b - a).norm() * scale }
+}
+
+/// True when segments A (`p0`–`p1`) and B (`q0`–`q1`) are certainly farther apart than `limit`, from two
+/// cheap lower bounds on their distance (a pre-test before [`closest_points`]; false means "maybe not"):
+/// the distance of the midpoints less the two half-lengths, and the distance of the two lines (taken only
+/// when the axes are clearly not parallel, sin θ > 1e-6). Either bound must exceed `limit` by a margin of
+/// 1e-9 (1 + |limit| + M), M the largest coordinate, far above their rounding.
+pub fn apart_beyond(p0: Vector3<Real>, p1: Vector3<Real>, q0: Vector3<Real>, q1: Vector3<Real>, limit: Real) -> bool {
+    let m = [p0, p1, q0, q1].iter().fold(0.0, |m: Real, v| m.max(v.amax()));
+    let limit = limit + 1e-9 * (1.0 + limit.abs() + m);
+    let (d1, d2) = (p1 - p0, q1 - q0);
+    let mid = (q0 + q1 - p0 - p1) * 0.5;
+    if mid.norm() - 0.5 * (d1.norm() + d2.norm()) > limit {
+        return true;
+    }
+    let n = d1.cross(&d2);
+    let nn = n.norm_squared();
+    nn > 1e-12 * d1.norm_squared() * d2.norm_squared() && (q0 - p0).dot(&n).abs() > limit * nn.sqrt()
 }
 
 /// The closest points of the capsules around segments A (radius `ra`) and B (radius `rb`), and their gap
@@ -345,6 +365,18 @@ mod tests {
         normal(v(1., 1., 1.), v(1., 1., 1.), v(1., 1., 1.), v(1., 1., 1.), v(0., 0., 1.));
     }
 
+    #[test]
+    fn apart_beyond_sees_pairs_apart_and_not_pairs_near() {
+        let (o, x, y, z) = (v(0.0, 0.0, 0.0), v(1.0, 0.0, 0.0), v(0.0, 1.0, 0.0), v(0.0, 0.0, 1.0));
+        // Far along x (midpoint bound), and crossing 0.5 apart in z (line bound).
+        assert!(apart_beyond(o, x, x * 3.0, x * 4.0, 1.0));
+        assert!(apart_beyond(o, x, z * 0.5 + y * -1.0 + x * 0.5, z * 0.5 + y + x * 0.5, 0.4));
+        assert!(!apart_beyond(o, x, z * 0.5 + y * -1.0 + x * 0.5, z * 0.5 + y + x * 0.5, 0.5));
+        // Parallel 0.5 apart but 3 along: the lines are near, the segments are not; no line bound.
+        assert!(!apart_beyond(o, x, y * 0.5 + x * 1.5, y * 0.5 + x * 2.5, 0.6));
+        assert!(apart_beyond(o, x, y * 0.5 + x * 3.5, y * 0.5 + x * 4.5, 0.6));
+    }
+
     fn point() -> impl Strategy<Value = V> {
         (-1.0..1.0, -1.0..1.0, -1.0..1.0).prop_map(|(x, y, z)| v(x, y, z))
     }
@@ -360,6 +392,19 @@ mod tests {
         #[test]
         fn random_segments_match_brute_force(p0 in point(), p1 in point(), q0 in point(), q1 in point()) {
             check([p0, p1, q0, q1]);
+        }
+
+        #[test]
+        fn apart_beyond_is_a_lower_bound(
+            p0 in point(), p1 in point(), q0 in point(), dir in unit(), lb in 0.0..2.0, limit in 0.0..1.0,
+            parallel in any::<bool>(),
+        ) {
+            // Half the cases nearly parallel, where the line bound must not be trusted.
+            let d = if parallel { (p1 - p0).try_normalize(1e-6).unwrap_or(dir) + dir * 1e-9 } else { dir };
+            let (q1, c) = (q0 + d * lb, closest_points(p0, p1, q0, q0 + d * lb));
+            if apart_beyond(p0, p1, q0, q1, limit) {
+                prop_assert!(c.distance > limit, "{c:?} limit {limit}");
+            }
         }
 
         #[test]

@@ -26,7 +26,7 @@ use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
 use crate::contact::{candidate_pairs_of, Segment};
 use crate::evaluate::UnionFind;
-use crate::geometry::{capsule_gap, contact_normal};
+use crate::geometry::{apart_beyond, capsule_gap, contact_normal};
 use crate::lcp::policy::solve_warm;
 use crate::lcp::report::{MethodUsed, Stage, Termination};
 use crate::lcp::{Method, SolveOptions, SolveReport, Status};
@@ -424,7 +424,8 @@ impl Scene {
         for (i, j) in candidate_pairs_of(&segs, &active, p.radius + 0.5 * margin, l) {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
-            if skip[fi] || skip[fj] {
+            // Most boxes that overlap hold segments well apart: a cheap bound drops them exactly.
+            if skip[fi] || skip[fj] || apart_beyond(si.a, si.b, sj.a, sj.b, 2.0 * p.radius + margin) {
                 continue;
             }
             let (cp, gap) = capsule_gap(si.a, si.b, sj.a, sj.b, p.radius, p.radius);
@@ -492,11 +493,13 @@ impl Scene {
                 let z0: Vec<f64> = island.iter().flat_map(|&c| z[c].iter().copied()).collect();
                 let r = self.solve_island(&cands, &island, &terms, &offsets, &z0, &mut clock);
                 self.solver.record(&r);
+                let pn_max = r.z.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
                 let mut o = 0;
                 for &c in &island {
                     let b = cands[c].block();
                     z[c].copy_from_slice(&r.z[o..o + b]);
-                    self.invariants.cone_excess = self.invariants.cone_excess.max(cone_excess(&cands[c], &z[c], &r.z));
+                    self.invariants.cone_excess =
+                        self.invariants.cone_excess.max(cone_excess(&cands[c], &z[c], pn_max));
                     o += b;
                 }
             }
@@ -620,9 +623,17 @@ impl Scene {
     fn project_contacts(&mut self) {
         let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
         // Clumps of carded fibres at one tooth need more than a few passes (4 left 0.13–0.20 d_f).
+        // After the first pass, a pair can only have changed if one of its fibres was pushed since
+        // its last look (in the pass before, or earlier in this one): the others are skipped, which
+        // gives the same pushes in the same order.
+        let mut before = vec![true; self.fibres.len()];
+        let mut pushed = vec![false; self.fibres.len()];
         for _ in 0..CONTACT_PROJECTION_PASSES {
             let mut any = false;
             for &[fi, si, fj, sj] in &self.pairs {
+                if !(before[fi] || before[fj] || pushed[fi] || pushed[fj]) {
+                    continue;
+                }
                 let (a0, a1) = self.fibres[fi][si].ends(l);
                 let (b0, b1) = self.fibres[fj][sj].ends(l);
                 let (cp, gap) = capsule_gap(a0, a1, b0, b1, r, r);
@@ -644,11 +655,15 @@ impl Scene {
                 for s in &mut self.fibres[fj] {
                     s.centre += n * push * wj / (wi + wj);
                 }
+                pushed[fi] |= wi > 0.0;
+                pushed[fj] |= wj > 0.0;
                 any = true;
             }
             if !any {
                 break;
             }
+            std::mem::swap(&mut before, &mut pushed);
+            pushed.iter_mut().for_each(|b| *b = false);
         }
     }
 
@@ -703,10 +718,10 @@ fn island_is_static(cands: &[ContactRows], island: &[usize], terms: &FibreTerms<
     })
 }
 
-/// Σβ − μ p_n of a contact's block, relative to the largest normal impulse of its LCP.
-fn cone_excess(c: &ContactRows, block: &[f64], all: &[f64]) -> f64 {
+/// Σβ − μ p_n of a contact's block, relative to `pn_max`, the largest impulse of its LCP (floored
+/// at the smallest positive number).
+fn cone_excess(c: &ContactRows, block: &[f64], pn_max: f64) -> f64 {
     let nd = c.rows[0].len() - 1;
-    let pn_max = all.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
     let sum: f64 = block[1..=nd].iter().sum();
     ((sum - c.mu * block[0]) / pn_max).max(0.0)
 }
