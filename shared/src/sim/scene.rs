@@ -24,7 +24,7 @@ use super::contact_pgs;
 use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
-use crate::contact::{candidate_pairs_of, Segment};
+use crate::contact::{NearList, Segment};
 use crate::evaluate::UnionFind;
 use crate::geometry::{apart_beyond, capsule_gap, contact_normal};
 use crate::lcp::policy::solve_warm;
@@ -107,6 +107,8 @@ pub struct Scene {
     /// The segment pairs the current step looked at (its candidates within the margin, in the
     /// LCP or not): the contact post-stabilisation keeps all of them apart.
     pairs: Vec<[usize; 4]>,
+    /// The near segment pairs, kept across steps (detection's broad phase).
+    pub near: NearList,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far.
@@ -116,6 +118,10 @@ pub struct Scene {
 /// Gauss–Seidel passes at most of the contact post-stabilisation (it stops once no pair is
 /// deeper than allowed).
 const CONTACT_PROJECTION_PASSES: usize = 16;
+
+/// How far beyond the contact distance (2 r + margin) the near list looks when it is built: a
+/// segment is looked for anew once it has moved (factor − 1) / 2 of that distance.
+const NEAR_REACH: f64 = 3.0;
 
 fn lap(t: &mut Instant) -> f64 {
     let now = Instant::now();
@@ -145,6 +151,7 @@ impl Scene {
             h: 0.0,
             margin: 0.0,
             pairs: Vec::new(),
+            near: NearList::default(),
             steps: 0,
             retried: 0,
         }
@@ -421,7 +428,9 @@ impl Scene {
         let mut deepest = 0.0_f64;
         let active: Vec<bool> = segs.iter().map(|s| mask[s.fibre as usize]).collect();
         let margin = self.margin;
-        for (i, j) in candidate_pairs_of(&segs, &active, p.radius + 0.5 * margin, l) {
+        let mut pairs = Vec::new();
+        self.near.candidates(&segs, &active, 2.0 * p.radius + margin, NEAR_REACH, l, &mut pairs);
+        for (i, j) in pairs {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
             // Most boxes that overlap hold segments well apart: a cheap bound drops them exactly.
