@@ -2,7 +2,8 @@
 //!
 //! Mean W at 900 rpm must be below mean W at 500 rpm (8 thou), and mean W at 16 thou above mean
 //! W at 8 thou (700 rpm). Exit status 1 when a trend does not hold: that is a finding about the
-//! model to investigate and report, not to tune away.
+//! model to investigate and report, not to tune away. Exit status 1 too when a case breaks one of
+//! the scene's invariants ([`shared::sim::stats::Invariants::violations`]) or has an unconverged solve.
 
 use std::io::Write;
 use std::path::Path;
@@ -166,6 +167,25 @@ pub fn run(
     }
     if !(speed_ok && gauge_ok) {
         anyhow::bail!("a trend of MODEL.md §9 does not hold over {tufts} tufts × {layers} layers (see the table)");
+    }
+    let broken: Vec<String> = results
+        .iter()
+        .filter_map(|(p, t, k, r)| {
+            let mut v = r.invariants.violations(cfg.machine.tip_radius_mm);
+            if r.solver.not_converged > 0 {
+                v.push(format!("{} solves not converged", r.solver.not_converged));
+            }
+            let (rpm, thou) = POINTS[*p];
+            (!v.is_empty()).then(|| format!("{rpm} rpm, {thou} thou, tuft {t}, layer {k}: {}", v.join(", ")))
+        })
+        .collect();
+    if !broken.is_empty() {
+        anyhow::bail!(
+            "{} of {} cases break an invariant (replay one with `tuftsweep case`):\n  {}",
+            broken.len(),
+            results.len(),
+            broken.join("\n  ")
+        );
     }
     Ok(())
 }

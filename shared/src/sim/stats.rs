@@ -79,6 +79,24 @@ pub struct Invariants {
     pub non_finite: bool,
 }
 
+impl Invariants {
+    /// What breaks issue 3's invariants, one line each (empty when they hold): joints within
+    /// 1e-3 l, no overlap of 0.1 d_f or deeper, friction in its cone to 1e-3, every value finite,
+    /// a gripped point within 5 µm of the feed's path and a carded point within `tip_radius`
+    /// (mm; the tooth's tip radius, the size of what holds it) of its tooth's.
+    pub fn violations(&self, tip_radius: f64) -> Vec<String> {
+        let checks = [
+            (self.joint_separation >= 1e-3, format!("joint separation {:.2e} l", self.joint_separation)),
+            (self.penetration >= 0.1, format!("overlap {:.3} d_f", self.penetration)),
+            (self.cone_excess >= 1e-3, format!("cone excess {:.2e}", self.cone_excess)),
+            (self.non_finite, "a value is not finite".to_owned()),
+            (self.grip_position_error >= 5e-3, format!("gripped point {:.4} mm off", self.grip_position_error)),
+            (self.card_position_error >= tip_radius, format!("carded point {:.4} mm off", self.card_position_error)),
+        ];
+        checks.into_iter().filter(|c| c.0).map(|c| c.1).collect()
+    }
+}
+
 /// Seconds spent in each stage.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct StageTimes {
@@ -96,4 +114,17 @@ pub struct StageTimes {
     pub integrate: f64,
     /// The contact graph, union–find, W.
     pub evaluate: f64,
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn invariant_violations_name_what_broke() {
+        let ok = super::Invariants { penetration: 0.05, card_position_error: 0.01, ..Default::default() };
+        assert!(ok.violations(0.02).is_empty());
+        let bad = super::Invariants { penetration: 0.2, non_finite: true, card_position_error: 0.03, ..ok };
+        let v = bad.violations(0.02);
+        assert_eq!(v.len(), 3, "{v:?}");
+        assert!(v[0].contains("overlap 0.200"), "{v:?}");
+    }
 }
