@@ -13,7 +13,7 @@
 //! where `p` is the generalised contact impulse on the fibre. Drift is corrected by Baumgarte:
 //! `b = target − (γ_B / h) C(q)`.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
 
 /// The state of one rigid segment.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -208,14 +208,32 @@ pub fn chain_dynamics(
     baumgarte: f64,
     anchor_compliance: f64,
 ) -> ChainDynamics {
+    let joints = segs.len().saturating_sub(1);
+    let minv = inverse_mass(segs, m);
+    let nu = velocity_vector(segs);
+    if joints == 0 && anchor.is_none() {
+        return ChainDynamics { a: minv, v_free: nu };
+    }
+    let (g, b) = rows(segs, m, anchor, h, baumgarte);
+    let compliance = anchor_compliance / m.mass;
+    if segs.len() == 3 {
+        eliminate_three(&minv, &nu, &g, &b, anchor.is_some(), compliance)
+    } else {
+        eliminate(minv, nu, &g, &b, 3 * joints, anchor.is_some(), compliance)
+    }
+}
+
+/// The bilateral rows `G ν = b` of a chain: 3 per joint, then 3 for the anchor if any.
+fn rows(
+    segs: &[SegmentState],
+    m: &SegmentInertia,
+    anchor: Option<&Anchor>,
+    h: f64,
+    baumgarte: f64,
+) -> (DMatrix<f64>, DVector<f64>) {
     let n = 6 * segs.len();
     let joints = segs.len().saturating_sub(1);
     let rows = 3 * joints + if anchor.is_some() { 3 } else { 0 };
-    let minv = inverse_mass(segs, m);
-    let nu = velocity_vector(segs);
-    if rows == 0 {
-        return ChainDynamics { a: minv, v_free: nu };
-    }
     let mut g = DMatrix::<f64>::zeros(rows, n);
     let mut b = DVector::<f64>::zeros(rows);
     let gain = baumgarte / h;
@@ -245,8 +263,21 @@ pub fn chain_dynamics(
         let correction = if speed > an.max_correction { correction * (an.max_correction / speed) } else { correction };
         b.fixed_rows_mut::<3>(o).copy_from(&(an.velocity + correction));
     }
+    (g, b)
+}
+
+/// The two eliminations of [`chain_dynamics`] for `jr` joint rows (then 3 anchor rows if
+/// `anchored`) of `g ν = b`, on the unconstrained `minv` and velocity `nu`.
+fn eliminate(
+    minv: DMatrix<f64>,
+    nu: DVector<f64>,
+    g: &DMatrix<f64>,
+    b: &DVector<f64>,
+    jr: usize,
+    anchored: bool,
+    compliance: f64,
+) -> ChainDynamics {
     // Stage 1, the joints, exactly: A_j = M⁻¹ − M⁻¹G_jᵀ S_j⁻¹ G_j M⁻¹ (G_j A_j = 0).
-    let jr = 3 * joints;
     let (gj, bj) = (g.rows(0, jr).into_owned(), b.rows(0, jr).into_owned());
     let gm = &gj * &minv;
     // S_j is SPD: every row block moves a segment's translation, whose inverse mass is 1/m.
@@ -255,12 +286,12 @@ pub fn chain_dynamics(
     let mut a = &minv - gm.transpose() * chol.solve(&gm);
     // Stage 2, the anchor, on the jointed chain and with its compliance: the joints stay exact
     // whatever the anchor does (A = A_j − A_j G_aᵀ S_a⁻¹ G_a A_j keeps G_j A = 0).
-    if anchor.is_some() {
+    if anchored {
         let (ga, ba) = (g.rows(jr, 3).into_owned(), b.rows(jr, 3).into_owned());
         let ag = &a * ga.transpose();
         let mut sa = &ga * &ag;
         for i in 0..3 {
-            sa[(i, i)] += anchor_compliance / m.mass;
+            sa[(i, i)] += compliance;
         }
         if let Some(ca) = sa.cholesky() {
             v_free += &ag * ca.solve(&(ba - &ga * &v_free));
@@ -268,6 +299,43 @@ pub fn chain_dynamics(
         }
     }
     ChainDynamics { a, v_free }
+}
+
+/// [`chain_dynamics`]'s two eliminations for the default fibre of three segments, in fixed-size
+/// matrices (18 velocities, 6 joint rows, 3 anchor rows): the same formulas without a heap
+/// allocation or a general matrix product per step.
+fn eliminate_three(
+    minv: &DMatrix<f64>,
+    nu: &DVector<f64>,
+    g: &DMatrix<f64>,
+    b: &DVector<f64>,
+    anchored: bool,
+    compliance: f64,
+) -> ChainDynamics {
+    type M18 = SMatrix<f64, 18, 18>;
+    let minv = M18::from_column_slice(minv.as_slice());
+    let nu = SVector::<f64, 18>::from_column_slice(nu.as_slice());
+    let gj = SMatrix::<f64, 6, 18>::from_fn(|i, j| g[(i, j)]);
+    let bj = SVector::<f64, 6>::from_fn(|i, _| b[i]);
+    let gm = gj * minv;
+    let dynamic = |a: &M18, v: &SVector<f64, 18>| ChainDynamics {
+        a: DMatrix::from_column_slice(18, 18, a.as_slice()),
+        v_free: DVector::from_column_slice(v.as_slice()),
+    };
+    let Some(chol) = (gm * gj.transpose()).cholesky() else { return dynamic(&minv, &nu) };
+    let mut v_free = nu + gm.transpose() * chol.solve(&(bj - gj * nu));
+    let mut a = minv - gm.transpose() * chol.solve(&gm);
+    if anchored {
+        let ga = SMatrix::<f64, 3, 18>::from_fn(|i, j| g[(6 + i, j)]);
+        let ba = SVector::<f64, 3>::from_fn(|i, _| b[6 + i]);
+        let ag = a * ga.transpose();
+        let sa = ga * ag + Matrix3::identity() * compliance;
+        if let Some(ca) = sa.cholesky() {
+            v_free += ag * ca.solve(&(ba - ga * v_free));
+            a -= ag * ca.solve(&ag.transpose());
+        }
+    }
+    dynamic(&a, &v_free)
 }
 
 #[cfg(test)]
@@ -285,6 +353,29 @@ mod tests {
     }
 
     const M: SegmentInertia = SegmentInertia { mass: 0.156, inertia_perp: 0.156 / 12.0, length: 1.0 };
+
+    /// The fixed-size elimination of a three-segment fibre is the general one, to rounding.
+    #[test]
+    fn three_segment_elimination_matches_the_general_one() {
+        let segs = chain();
+        let m = M;
+        let anchor = Anchor {
+            segment: 1,
+            along: 0.2,
+            target: segs[1].centre + Vector3::new(0.01, 0.0, 0.0),
+            velocity: Vector3::new(2.0, 0.0, 0.0),
+            max_correction: 5.0,
+        };
+        for a in [None, Some(&anchor)] {
+            let d = chain_dynamics(&segs, &m, a, 0.01, 0.2, 0.01);
+            let minv = inverse_mass(&segs, &m);
+            let nu = velocity_vector(&segs);
+            let (g, b) = rows(&segs, &m, a, 0.01, 0.2);
+            let e = eliminate(minv, nu, &g, &b, 6, a.is_some(), 0.01 / m.mass);
+            assert!((&d.a - &e.a).amax() <= 1e-12 * e.a.amax(), "{}", (&d.a - &e.a).amax());
+            assert!((&d.v_free - &e.v_free).amax() <= 1e-12 * e.v_free.amax().max(1.0));
+        }
+    }
 
     /// The free velocity satisfies the joint rows, and A maps any impulse to a velocity change
     /// that keeps them: G A = 0.
