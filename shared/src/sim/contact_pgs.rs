@@ -127,7 +127,7 @@ pub fn solve(
                     None => kinematic(ct.fibre[s]),
                 };
                 let (r, o) = (&ct.rows[s][k], 6 * ct.segment[s]);
-                v += (0..6).map(|i| r[i] * vel[o + i]).sum::<f64>();
+                v += r.iter().zip(&vel.as_slice()[o..o + 6]).map(|(a, b)| a * b).sum::<f64>();
             }
             w[k] = v + if k == 0 { offsets[island[bi]] } else { z[bl.at + bl.nd + 1] };
         }
