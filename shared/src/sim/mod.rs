@@ -25,4 +25,6 @@ pub use case::{run_case, CaseResult, Frame, Reason};
 /// earlier model are never mistaken for this one's (a run folder of an older model is refused).
 pub const MODEL_VERSION: u32 = 1;
 #[cfg(test)]
+mod hard_tests;
+#[cfg(test)]
 mod tests;

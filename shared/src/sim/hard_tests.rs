@@ -1,0 +1,139 @@
+//! Hard scenes (issue 5), each small and seeded by construction: nearly parallel fibres in
+//! contact along their length, many contacts on one segment, very high friction, and a fibre
+//! gripped and hooked at once at the CF = EG boundary. Each must end with no NaN and no panic,
+//! every solve converged, and the scene's invariants held. What they measured is printed with
+//! `--nocapture` (BENCHMARKS.md, "Hard scenes").
+
+use nalgebra::Vector3;
+
+use super::case::scene_params;
+use super::roles::Role;
+use super::scene::{Scene, SceneParams};
+use super::teeth::Teeth;
+use crate::config::CaseConfig;
+use crate::model::{FibreProps, TakerIn};
+
+fn setup(mu: f64) -> (SceneParams, TakerIn, f64) {
+    let mut cfg = CaseConfig::default();
+    cfg.material.friction = Some(mu);
+    let t = TakerIn::new(&cfg.machine);
+    let props = FibreProps::new(&cfg.material.resolve(), 1.0);
+    (scene_params(&cfg, &t, &props), t, props.diameter)
+}
+
+fn no_teeth(t: &TakerIn) -> Teeth {
+    Teeth::new(10.0, t.tooth_speed, t.tooth_step, 0, (-1.0, 1.0), 1.0, 0.5, 0.026)
+}
+
+fn straight(from: Vector3<f64>, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
+    (0..4).map(|k| from + f64::from(k) * dir.normalize()).collect()
+}
+
+/// Runs `steps` sub-steps and asserts what every hard scene must hold; returns the scene.
+fn run_and_check(name: &str, mut s: Scene, steps: usize) -> Scene {
+    for _ in 0..steps {
+        s.step();
+    }
+    let (v, i) = (&s.solver, &s.invariants);
+    println!(
+        "{name}: solves {} (largest {} unknowns), PGS sweeps {}, fall-backs {}, not converged {}, worst error {:.1e}; \
+         overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}, grip {:.1e} mm, card {:.1e} mm, steps {}",
+        v.solves,
+        v.largest_lcp,
+        v.pgs_sweeps,
+        v.fallbacks,
+        v.not_converged,
+        v.worst_error,
+        i.penetration,
+        i.joint_separation,
+        i.cone_excess,
+        i.grip_position_error,
+        i.card_position_error,
+        s.steps
+    );
+    assert!(v.solves > 0, "{name}: the fibres never met");
+    assert!(!i.non_finite, "{name}: {i:?}");
+    assert_eq!(v.not_converged, 0, "{name}: {v:?}");
+    let broken = i.violations(0.02);
+    assert!(broken.is_empty(), "{name}: {broken:?}");
+    s
+}
+
+/// Two fibres side by side along their whole length, 1e-7 rad off parallel, one driven into
+/// the other: the closest points of nearly parallel segments, a contact along a line.
+#[test]
+fn nearly_parallel_fibres_in_contact_along_their_length() {
+    let (p, t, d) = setup(0.25);
+    let a = straight(Vector3::new(0.5, -1.5, 0.0), Vector3::new(0.0, 1.0, 0.0));
+    let b = straight(Vector3::new(0.5 + 1.02 * d, -1.5, 0.0), Vector3::new(1e-7, 1.0, 0.0));
+    let mut s = Scene::new(&[a, b], no_teeth(&t), p);
+    for g in &mut s.fibres[0] {
+        g.v.x += 0.5;
+    }
+    let s = run_and_check("parallel", s, 40);
+    assert!(s.fibres[1][1].v.x > s.params.feed_speed + 0.05, "B was not pushed");
+}
+
+/// Eight fibres lying across one segment of a ninth, which is driven up into them: many
+/// contacts on one segment, coupled through one fibre's dynamics.
+#[test]
+fn many_contacts_on_one_segment() {
+    let (p, t, d) = setup(0.25);
+    let mut fibres = vec![straight(Vector3::new(0.5, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0))];
+    for k in 0..8 {
+        let x = 1.55 + 0.12 * f64::from(k);
+        fibres.push(straight(Vector3::new(x, -1.5, 1.02 * d), Vector3::new(0.0, 1.0, 0.0)));
+    }
+    let mut s = Scene::new(&fibres, no_teeth(&t), p);
+    for g in &mut s.fibres[0] {
+        g.v.z += 0.5;
+    }
+    let s = run_and_check("many contacts", s, 40);
+    // All eight were in one LCP at once (6 unknowns a contact with 4 friction directions).
+    assert!(s.solver.largest_lcp >= 8 * 6, "{:?}", s.solver);
+}
+
+/// A free fibre thrown across another at μ = 1 and 2 (the cone wider than the normal):
+/// sticking contacts that PGS's friction blocks find hard.
+#[test]
+fn very_high_friction() {
+    for mu in [1.0, 2.0] {
+        let (p, t, d) = setup(mu);
+        let a = straight(Vector3::new(0.5, -1.5, 0.0), Vector3::new(0.0, 1.0, 0.0));
+        let b = straight(Vector3::new(0.5 + d + 0.01, -1.0, -1.0), Vector3::new(0.0, 1.0, 1.0));
+        let mut s = Scene::new(&[a, b], no_teeth(&t), p);
+        for g in &mut s.fibres[0] {
+            g.v += Vector3::new(2.0, 0.3, 0.0);
+        }
+        run_and_check(&format!("mu {mu}"), s, 40);
+    }
+}
+
+/// A fibre across the gripping line (gripped at arc length 1 of 3, EG = 1) whose far joint
+/// (arc length 2, CF = 1) lies on a tooth's path: hooked at the CF = EG boundary, where the
+/// rule says carded; the scene must stay sound through the switch from grip to card.
+#[test]
+fn gripped_and_hooked_at_the_cf_eg_boundary() {
+    let (p, t, _) = setup(0.25);
+    // Joint points at x = -1, 0, 1, 2 (y = 0): gripped at the second; tooth 0 of column 0 runs
+    // along y = 0 and appears at x0 = 0.999, just behind the third.
+    let teeth = Teeth::new(0.999, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.026);
+    let fibre = straight(Vector3::new(-1.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0));
+    let other = straight(Vector3::new(0.5, 0.02, -1.0), Vector3::new(0.0, 0.0, 1.0));
+    let p = SceneParams { drop_withdrawn_fibres: false, ..p };
+    let mut s = Scene::new(&[fibre, other], teeth, p);
+    let mut seen = Vec::new();
+    for _ in 0..24 {
+        s.step();
+        let name = s.roles[0].name();
+        if seen.last() != Some(&name) {
+            seen.push(name);
+        }
+    }
+    println!("boundary: roles of the fibre over time {seen:?}");
+    // CF ≥ EG: at the boundary the card wins (hooked in the step it is first gripped).
+    assert!(matches!(s.roles[0], Role::Carded(_)), "{:?}", s.roles[0]);
+    assert!(!s.invariants.non_finite && s.solver.not_converged == 0);
+    let broken = s.invariants.violations(0.02);
+    assert!(broken.is_empty(), "{broken:?}");
+}
