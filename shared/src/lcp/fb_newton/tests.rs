@@ -1,10 +1,14 @@
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 use super::*;
 use crate::lcp::matrix::{DenseMatrix, Matrix};
 use crate::lcp::testing::{murty, random_p_matrix_lcp};
 
 proptest! {
+    // A fixed seed (STYLE.md): the same cases on every run.
+    #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(0xfb), ..ProptestConfig::default() })]
+
     /// φ's gradient matches central differences away from the kink at (0, 0).
     #[test]
     fn fb_gradient_matches_finite_differences(a in -10.0f64..10.0, b in -10.0f64..10.0) {
