@@ -6,27 +6,16 @@
 
 use nalgebra::Vector3;
 
-use super::case::scene_params;
 use super::roles::Role;
 use super::scene::{Scene, SceneParams};
 use super::teeth::Teeth;
-use crate::config::CaseConfig;
-use crate::model::{FibreProps, TakerIn};
+use super::tests::{no_teeth, params, straight, thrown_across};
+use crate::model::TakerIn;
 
+/// The default scene parameters with friction coefficient `mu`; the taker-in; d_f.
 fn setup(mu: f64) -> (SceneParams, TakerIn, f64) {
-    let mut cfg = CaseConfig::default();
-    cfg.material.friction = Some(mu);
-    let t = TakerIn::new(&cfg.machine);
-    let props = FibreProps::new(&cfg.material.resolve(), 1.0);
-    (scene_params(&cfg, &t, &props), t, props.diameter)
-}
-
-fn no_teeth(t: &TakerIn) -> Teeth {
-    Teeth::new(10.0, t.tooth_speed, t.tooth_step, 0, (-1.0, 1.0), 1.0, 0.5, 0.026)
-}
-
-fn straight(from: Vector3<f64>, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
-    (0..4).map(|k| from + f64::from(k) * dir.normalize()).collect()
+    let (p, t, props) = params();
+    (SceneParams { mu, ..p }, t, props.diameter)
 }
 
 /// Runs `steps` sub-steps and asserts what every hard scene must hold; returns the scene.
@@ -93,19 +82,12 @@ fn many_contacts_on_one_segment() {
     assert!(s.solver.largest_lcp >= 8 * 6, "{:?}", s.solver);
 }
 
-/// A free fibre thrown across another at μ = 1 and 2 (the cone wider than the normal):
-/// sticking contacts that PGS's friction blocks find hard.
+/// A free fibre thrown across another (the unit test's collision) at μ = 1 and 2, the cone
+/// wider than the normal: sticking contacts that PGS's friction blocks find hard.
 #[test]
 fn very_high_friction() {
     for mu in [1.0, 2.0] {
-        let (p, t, d) = setup(mu);
-        let a = straight(Vector3::new(0.5, -1.5, 0.0), Vector3::new(0.0, 1.0, 0.0));
-        let b = straight(Vector3::new(0.5 + d + 0.01, -1.0, -1.0), Vector3::new(0.0, 1.0, 1.0));
-        let mut s = Scene::new(&[a, b], no_teeth(&t), p);
-        for g in &mut s.fibres[0] {
-            g.v += Vector3::new(2.0, 0.3, 0.0);
-        }
-        run_and_check(&format!("mu {mu}"), s, 40);
+        run_and_check(&format!("mu {mu}"), thrown_across(mu), 40);
     }
 }
 

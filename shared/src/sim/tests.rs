@@ -10,18 +10,18 @@ use super::teeth::Teeth;
 use crate::config::CaseConfig;
 use crate::model::{FibreProps, TakerIn};
 
-fn params() -> (super::scene::SceneParams, TakerIn, FibreProps) {
+pub(super) fn params() -> (super::scene::SceneParams, TakerIn, FibreProps) {
     let cfg = CaseConfig::default();
     let t = TakerIn::new(&cfg.machine);
     let props = FibreProps::new(&cfg.material.resolve(), 1.0);
     (scene_params(&cfg, &t, &props), t, props)
 }
 
-fn no_teeth(t: &TakerIn) -> Teeth {
+pub(super) fn no_teeth(t: &TakerIn) -> Teeth {
     Teeth::new(10.0, t.tooth_speed, t.tooth_step, 0, (-1.0, 1.0), 1.0, 0.5, 0.026)
 }
 
-fn straight(from: Vector3<f64>, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
+pub(super) fn straight(from: Vector3<f64>, dir: Vector3<f64>) -> Vec<Vector3<f64>> {
     (0..4).map(|k| from + f64::from(k) * dir.normalize()).collect()
 }
 
@@ -127,19 +127,25 @@ fn a_carded_fibre_clear_of_the_tuft_is_withdrawn_and_moves_with_its_tooth() {
     assert!(!matches!(s.roles[1], Role::Withdrawn(_) | Role::Carded(_)));
 }
 
-/// A free fibre thrown across another's path: the contact stops the overlap, momentum along x is
-/// conserved (no external impulse), kinetic energy does not grow, friction stays in its cone.
-#[test]
-fn a_collision_conserves_momentum_and_does_not_penetrate() {
+/// A free fibre A thrown across the path of another, B, with friction coefficient `mu`.
+pub(super) fn thrown_across(mu: f64) -> Scene {
     let (p, t, props) = params();
     let d = props.diameter;
     let a = straight(Vector3::new(0.5, -1.5, 0.0), Vector3::new(0.0, 1.0, 0.0));
     // B lies across A's path a little ahead in x, tilted so the contact has friction work to do.
     let b = straight(Vector3::new(0.5 + d + 0.01, -1.0, -1.0), Vector3::new(0.0, 1.0, 1.0));
-    let mut s = Scene::new(&[a, b], no_teeth(&t), p);
+    let mut s = Scene::new(&[a, b], no_teeth(&t), super::scene::SceneParams { mu, ..p });
     for g in &mut s.fibres[0] {
         g.v += Vector3::new(2.0, 0.3, 0.0);
     }
+    s
+}
+
+/// A free fibre thrown across another's path: the contact stops the overlap, momentum along x is
+/// conserved (no external impulse), kinetic energy does not grow, friction stays in its cone.
+#[test]
+fn a_collision_conserves_momentum_and_does_not_penetrate() {
+    let mut s = thrown_across(params().0.mu);
     let (p0, e0) = (momentum_x(&s), kinetic_energy(&s));
     for _ in 0..40 {
         s.step();
