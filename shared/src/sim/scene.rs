@@ -108,7 +108,7 @@ pub struct Scene {
     /// LCP or not): the contact post-stabilisation keeps all of them apart.
     pairs: Vec<[usize; 4]>,
     /// The near segment pairs, kept across steps (detection's broad phase).
-    pub near: NearList,
+    near: NearList,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far.
@@ -433,7 +433,7 @@ impl Scene {
         for (i, j) in pairs {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
-            // Most boxes that overlap hold segments well apart: a cheap bound drops them exactly.
+            // Many of the near list's candidates are still apart: a cheap bound drops them exactly.
             if skip[fi] || skip[fj] || apart_beyond(si.a, si.b, sj.a, sj.b, 2.0 * p.radius + margin) {
                 continue;
             }
