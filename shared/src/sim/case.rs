@@ -121,6 +121,17 @@ fn w_of(fibres: &[Vec<Vector3<f64>>], radius: f64, touching: f64) -> (f64, u32) 
     (100.0 * big as f64 / fibres.len().max(1) as f64, (fibres.len() - big) as u32)
 }
 
+/// W of the tuft as generated: all of it when generation found it one assembly at this
+/// tolerance (no contact graph to build: a case below the gauge costs microseconds), else its
+/// largest assembly.
+fn as_generated(tuft: &Tuft, touching: f64) -> (f64, u32) {
+    if tuft.connected_at == touching {
+        (100.0, 0)
+    } else {
+        w_of(&tuft.fibres, tuft.radius, touching)
+    }
+}
+
 /// Joint-point chains projected on the x–y plane.
 fn xy(chains: &[Vec<Vector3<f64>>]) -> Vec<Vec<[f64; 2]>> {
     chains.iter().map(|c| c.iter().map(|p| [p.x, p.y]).collect()).collect()
@@ -136,6 +147,14 @@ fn frame(scene: &Scene, step: u32) -> Frame {
     }
 }
 
+/// True if case `layer` of this configuration needs no dynamics whatever its tuft: the layer is
+/// below the gauge and that reduction is on. Such a case costs microseconds (`run_case` answers
+/// it from the tuft as generated), so a sweep may batch it.
+pub fn below_gauge(cfg: &CaseConfig, layer: u32) -> bool {
+    cfg.fidelity.reductions.skip_unreachable_layers
+        && matches!(TakerIn::new(&cfg.machine).layer(layer, 0.0), Layer::BelowGauge)
+}
+
 /// Runs layer `layer` (1-based) of `tuft` at the configuration's parameter point.
 pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) -> CaseResult {
     let start = Instant::now();
@@ -144,7 +163,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
     let touching = cfg.fidelity.touching_tolerance * props.diameter;
     let length = tuft.length();
     let no_dynamics = |reason, lx| {
-        let (w, withdrawn) = w_of(&tuft.fibres, tuft.radius, touching);
+        let (w, withdrawn) = as_generated(tuft, touching);
         CaseResult {
             w_percent: w,
             carded: false,
@@ -245,5 +264,34 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
         stages,
         seconds: start.elapsed().as_secs_f64(),
         frames,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A layer the sweep treats as light (`below_gauge`) is one `run_case` answers without
+    /// dynamics, and its W read off the tuft's `connected_at` is what the contact graph gives.
+    #[test]
+    fn below_gauge_layers_need_no_dynamics_and_their_shortcut_w_is_the_contact_graphs() {
+        let mut cfg = CaseConfig::default();
+        cfg.tuft.fibres = 40;
+        let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
+        let touching = cfg.fidelity.touching_tolerance * props.diameter;
+        let tuft = crate::tuft::generate(&cfg.tuft, 0, props.radius(), touching).expect("a tuft");
+        assert_eq!(w_of(&tuft.fibres, tuft.radius, touching), (100.0, 0), "the contact graph");
+        assert_eq!(as_generated(&tuft, touching), (100.0, 0), "the shortcut");
+        // At another tolerance the graph is built (a tighter one may split the tuft).
+        assert_eq!(as_generated(&tuft, 0.5 * touching), w_of(&tuft.fibres, tuft.radius, 0.5 * touching));
+        let light: Vec<u32> = (1..=50).filter(|&k| below_gauge(&cfg, k)).collect();
+        assert_eq!(light, (1..=light.len() as u32).collect::<Vec<_>>(), "the lowest layers");
+        assert!((5..45).contains(&light.len()), "{} layers below 8 thou", light.len());
+        for &k in &light {
+            let r = run_case(&cfg, &tuft, k, false);
+            assert_eq!((r.carded, r.reason, r.w_percent, r.substeps), (false, Reason::BelowGauge, 100.0, 0));
+        }
+        cfg.fidelity.reductions.skip_unreachable_layers = false;
+        assert!((1..=50).all(|k| !below_gauge(&cfg, k)), "with the reduction off every layer runs");
     }
 }

@@ -141,7 +141,7 @@ pub fn generate(p: &TuftParams, index: u32, radius: f64, touching: f64) -> Resul
             iterations: compaction.iterations,
         });
     }
-    Ok(Tuft { fibres, radius, seed, compaction })
+    Ok(Tuft { fibres, radius, seed, compaction, connected_at: touching })
 }
 
 #[cfg(test)]

@@ -23,6 +23,9 @@ pub struct Tuft {
     pub seed: u64,
     /// What compaction did.
     pub compaction: Compaction,
+    /// The touching tolerance at which generation found the tuft one assembly with no fibre
+    /// alone, mm: at this tolerance its largest assembly is all of it.
+    pub connected_at: f64,
 }
 
 impl Tuft {
@@ -95,7 +98,9 @@ mod tests {
             assert_eq!(t.fibres.len(), 200);
             assert_eq!((c.assemblies, c.isolated), (1, 0), "tuft {i}: {c:?}");
             assert!(c.max_penetration < 0.01, "tuft {i}: {c:?}");
-            let touching = touching_pairs(&t.fibres, t.radius, 0.05 * 2.0 * t.radius);
+            // The W of a case below the gauge is read off `connected_at` without this graph.
+            assert_eq!(t.connected_at, 0.05 * 2.0 * t.radius);
+            let touching = touching_pairs(&t.fibres, t.radius, t.connected_at);
             assert_eq!(largest_assembly(200, &touching).len(), 200);
             let per_fibre = 2.0 * touching.len() as f64 / 200.0;
             assert_eq!(per_fibre, c.contacts_per_fibre);
