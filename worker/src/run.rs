@@ -1,6 +1,6 @@
-//! The worker's loop: handshake, then request → wait in the `WaitSet` → run → send the outcome
-//! with the next request, until the coordinator says there is no more work, rejects us, or is
-//! gone (our parent changed, or the server disconnected).
+//! The worker's loop: handshake, then request → wait in the `WaitSet` → run the assigned cases
+//! in order → send their outcomes with the next request, until the coordinator says there is no
+//! more work, rejects us, or is gone (our parent changed, or the server disconnected).
 
 use std::fmt::Debug;
 use std::time::Duration;
@@ -10,8 +10,8 @@ use shared::config::CaseConfig;
 use shared::protocol::iceoryx2::prelude::*;
 use shared::protocol::iceoryx2::waitset::WaitSetRunResult;
 use shared::protocol::{
-    create_node, open_cases_client, open_event, requests_event_name, run_config, worker_event_name, Ipc, ResponseKind,
-    RunId, WorkerRequest, PROTOCOL_VERSION,
+    create_node, open_cases_client, open_event, requests_event_name, run_config, worker_event_name, CaseOutcome, Ipc,
+    OutcomeBatch, ResponseKind, RunId, WorkerRequest, PROTOCOL_VERSION,
 };
 
 use crate::cases::Runner;
@@ -108,18 +108,25 @@ pub fn run(args: &Args) -> anyhow::Result<End> {
         };
         drop(pending);
         match response.kind() {
-            Some(ResponseKind::Assign(task)) => {
-                if let Some(ms) = args.test_delay_ms {
-                    std::thread::sleep(Duration::from_millis(ms));
-                }
-                let outcome = tracing::info_span!("case", key = task.key).in_scope(|| {
-                    let outcome = runner.run(&task);
-                    if outcome.is_failed() {
-                        tracing::warn!(failure = outcome.failure.as_str(), "case failed");
-                    }
-                    outcome
-                });
-                request = WorkerRequest::outcome(version, args.worker, pid, outcome);
+            Some(ResponseKind::Assign(tasks)) => {
+                let outcomes: Vec<CaseOutcome> = tasks
+                    .as_slice()
+                    .iter()
+                    .map(|task| {
+                        if let Some(ms) = args.test_delay_ms {
+                            std::thread::sleep(Duration::from_millis(ms));
+                        }
+                        tracing::info_span!("case", key = task.key).in_scope(|| {
+                            let outcome = runner.run(task);
+                            if outcome.is_failed() {
+                                tracing::warn!(failure = outcome.failure.as_str(), "case failed");
+                            }
+                            outcome
+                        })
+                    })
+                    .collect();
+                let batch = OutcomeBatch::new(&outcomes).context("more outcomes than the wire's batch")?;
+                request = WorkerRequest::outcomes(version, args.worker, pid, batch);
             }
             Some(ResponseKind::NoMoreWork) => return Ok(End::NoMoreWork),
             Some(ResponseKind::Rejected { reason, protocol_version }) => {

@@ -15,13 +15,12 @@ use shared::protocol::iceoryx2::waitset::WaitSetRunResult;
 use shared::protocol::{
     alive_node_names, create_node, event_service, open_cases, remove_stale_nodes, requests_event_name, run_config,
     worker_event_name, CoordinatorResponse, Event as EventService, Ipc, Limits, RejectReason, RequestKind,
-    ResponseKind, RunId, WorkerRequest, PROTOCOL_VERSION,
+    ResponseKind, RunId, TaskBatch, WorkerRequest, PROTOCOL_VERSION,
 };
 
-use super::sched::{Action, Event, SchedParams, Scheduler};
+use super::sched::{Action, Event, Job, SchedParams, Scheduler};
 use super::workers::Workers;
 use super::{DispatchEnd, DispatchOptions, Progress, Sink};
-use shared::protocol::CaseTask;
 
 type Held = ActiveRequest<Ipc, WorkerRequest, (), CoordinatorResponse, ()>;
 
@@ -43,7 +42,7 @@ struct WorkerPorts {
 }
 
 /// Runs the dispatch (see [`super::dispatch`]).
-pub fn run(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
+pub fn run(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
     let run = RunId::new(&opts.run_id)?;
     let config = run_config(&run)?;
     let cleaned = remove_stale_nodes(&config)?;
@@ -62,9 +61,10 @@ pub fn run(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) ->
     let request_guard = waitset.attach_notification(&listener).map_err(iox("attaching the listener"))?;
     let tick_guard = waitset.attach_interval(TICK).map_err(iox("attaching the tick"))?;
 
-    let total = tasks.len();
+    let total = jobs.len();
     let params = SchedParams {
         workers: opts.workers.max(1),
+        max_batch: opts.max_batch,
         max_retries: opts.max_retries,
         lease: opts.lease,
         stop_grace: opts.stop_grace,
@@ -75,7 +75,7 @@ pub fn run(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) ->
     let mut ports: BTreeMap<u32, WorkerPorts> = BTreeMap::new();
     let mut held: BTreeMap<u32, Held> = BTreeMap::new();
     let start = Instant::now();
-    let (mut sched, first) = Scheduler::new(tasks, params);
+    let (mut sched, first) = Scheduler::new(jobs, params);
     let mut lp =
         Loop { node: &node, run: &run, limits, procs: &mut procs, ports: &mut ports, held: &mut held, sink, end: None };
     lp.apply(first)?;
@@ -84,14 +84,17 @@ pub fn run(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) ->
     let mut stop_requested = false;
     let mut ended_at: Option<Instant> = None;
     loop {
-        // Requests first: a notification may have been drained by an earlier wake.
+        // Requests first: a notification may have been drained by an earlier wake. The actions
+        // of every request waiting now are applied together, so that their outcomes share one
+        // commit (one fsync).
+        let mut actions = Vec::new();
         while let Some(active) = server.receive().map_err(iox("receiving a request"))? {
             let req = *active.payload();
-            if let Some(event) = lp.admit(req, active, &sched)? {
-                let actions = sched.handle(event, Instant::now());
-                lp.apply(actions)?;
+            if let Some(event) = lp.admit(&req, active, &sched)? {
+                actions.extend(sched.handle(event, Instant::now()));
             }
         }
+        lp.apply(actions)?;
         let now = Instant::now();
         for (worker, status) in lp.procs.reap() {
             tracing::debug!(worker, %status, "worker exited");
@@ -182,7 +185,7 @@ struct Loop<'a> {
 impl Loop<'_> {
     /// Checks a request and turns it into a scheduler event; requests from processes this
     /// coordinator did not start, or in another protocol version, are answered with a rejection.
-    fn admit(&mut self, req: WorkerRequest, active: Held, sched: &Scheduler) -> anyhow::Result<Option<Event>> {
+    fn admit(&mut self, req: &WorkerRequest, active: Held, sched: &Scheduler) -> anyhow::Result<Option<Event>> {
         let ours = self.procs.pid(req.worker) == Some(req.pid) && self.ports.contains_key(&req.worker);
         if !ours {
             tracing::warn!(
@@ -205,7 +208,9 @@ impl Loop<'_> {
         }
         let event = match req.kind() {
             Some(RequestKind::Hello) => Event::Hello { worker: req.worker },
-            Some(RequestKind::Outcome) => Event::Outcome { worker: req.worker, outcome: Box::new(req.outcome) },
+            Some(RequestKind::Outcomes) => {
+                Event::Outcomes { worker: req.worker, outcomes: req.outcomes.as_slice().to_vec() }
+            }
             None => {
                 reject(&active, RejectReason::Malformed)?;
                 self.notify(req.worker);
@@ -223,19 +228,30 @@ impl Loop<'_> {
         Ok(Some(event))
     }
 
+    /// Applies `actions`: every `Persist` first and one commit, then the rest in order, so that
+    /// no worker is answered before the outcomes it sent are durable.
     fn apply(&mut self, actions: Vec<Action>) -> anyhow::Result<()> {
-        for action in actions {
+        let (persist, rest): (Vec<Action>, Vec<Action>) =
+            actions.into_iter().partition(|a| matches!(a, Action::Persist { .. }));
+        for action in &persist {
+            if let Action::Persist { task, outcome, worker, attempts } = action {
+                self.sink
+                    .finished(task, outcome, *worker, *attempts)
+                    .with_context(|| format!("recording case {:016x}", task.key))?;
+            }
+        }
+        if !persist.is_empty() {
+            self.sink.commit().context("committing the finished cases")?;
+        }
+        for action in rest {
             match action {
-                Action::Assign { worker, task } => {
-                    tracing::debug!(worker, key = task.key, "assign");
-                    self.respond(worker, ResponseKind::Assign(task))?;
+                Action::Assign { worker, tasks } => {
+                    tracing::debug!(worker, cases = tasks.len(), first = tasks[0].key, "assign");
+                    let batch = TaskBatch::new(&tasks).context("an assignment larger than the wire's batch")?;
+                    self.respond(worker, ResponseKind::Assign(Box::new(batch)))?;
                 }
                 Action::NoMoreWork { worker } => self.respond(worker, ResponseKind::NoMoreWork)?,
-                Action::Persist { task, outcome, worker, attempts } => {
-                    self.sink
-                        .finished(&task, &outcome, worker, attempts)
-                        .with_context(|| format!("recording case {:016x}", task.key))?;
-                }
+                Action::Persist { .. } => unreachable!("persisted above"),
                 Action::Retry { task, worker, message } => {
                     tracing::warn!(key = format!("{:016x}", task.key), worker, attempt = task.attempt, %message, "case failed; it will run again");
                 }

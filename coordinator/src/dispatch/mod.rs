@@ -11,6 +11,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use anyhow::Context;
+pub use sched::Job;
 pub use shared::protocol::{CaseOutcome, CaseTask};
 
 mod ipc;
@@ -26,11 +27,14 @@ pub struct DispatchOptions {
     pub run_id: String,
     /// Worker processes to keep running.
     pub workers: usize,
+    /// Light cases (no dynamics) in one assignment at most (default and most: `MAX_BATCH`).
+    pub max_batch: usize,
     /// The `tuftsweep-worker` executable (see [`find_worker_exe`]).
     pub worker_exe: PathBuf,
     /// The sweep's base case configuration (TOML), given to every worker.
     pub config_path: PathBuf,
-    /// Per-case backstop: a case held longer is taken back and its worker killed (default 30 min).
+    /// Per-assignment backstop: cases held longer are taken back and their worker killed
+    /// (default 30 min).
     pub lease: Duration,
     /// Retries of a failed case (default 2).
     pub max_retries: u32,
@@ -43,11 +47,13 @@ pub struct DispatchOptions {
 }
 
 impl DispatchOptions {
-    /// Options with the defaults: lease 30 min, 2 retries, 30 s stop grace, progress every 5 s.
+    /// Options with the defaults: batches of up to `MAX_BATCH` light cases, lease 30 min, 2
+    /// retries, 30 s stop grace, progress every 5 s.
     pub fn new(run_id: String, workers: usize, worker_exe: PathBuf, config_path: PathBuf) -> Self {
         Self {
             run_id,
             workers,
+            max_batch: shared::protocol::MAX_BATCH,
             worker_exe,
             config_path,
             lease: Duration::from_secs(30 * 60),
@@ -61,8 +67,12 @@ impl DispatchOptions {
 
 /// Where finished cases and progress go.
 pub trait Sink {
-    /// Called once per case, before the worker is acknowledged; an error stops the sweep.
+    /// Called once per finished case; an error stops the sweep. What it records needs to be
+    /// durable only once [`Sink::commit`] returns.
     fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()>;
+    /// Makes every case given to `finished` so far durable; called before any worker whose
+    /// outcomes they are is answered. An error stops the sweep.
+    fn commit(&mut self) -> anyhow::Result<()>;
     /// Called every `progress_every` (done, total, failures, live workers, rate, ETA).
     fn progress(&mut self, p: &Progress);
 }
@@ -96,11 +106,11 @@ pub enum DispatchEnd {
     },
 }
 
-/// Runs `tasks` on `opts.workers` worker processes; every case reaches `sink.finished` exactly
-/// once (unless interrupted). Returns when all are done or a stop was requested, with every
-/// worker told to stop and reaped.
-pub fn dispatch(tasks: Vec<CaseTask>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
-    let end = ipc::run(tasks, opts, sink);
+/// Runs `jobs` on `opts.workers` worker processes; every case reaches `sink.finished` exactly
+/// once (unless interrupted), and `sink.commit` before its worker hears back. Returns when all
+/// are done or a stop was requested, with every worker told to stop and reaped.
+pub fn dispatch(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
+    let end = ipc::run(jobs, opts, sink);
     // Every node of the run is gone now (the loop's are dropped, its workers reaped); iceoryx2
     // leaves one small file per prefix, removed here so that no dispatch leaves anything behind.
     if let Ok(run) = shared::protocol::RunId::new(&opts.run_id) {

@@ -3,11 +3,14 @@
 //! persist, start or kill a worker, done). No IPC and no clock: the time is passed in.
 //!
 //! Rules:
-//! - a worker holds at most one case;
-//! - an outcome is persisted before the worker that sent it gets its next case (the `Persist`
-//!   action precedes the `Assign` in the same batch);
-//! - a case held by a worker that dies, or whose lease expires, goes back to the front of the
-//!   queue unchanged (same seed, same `attempt`: it was not the case's fault);
+//! - a worker holds at most one assignment: one case that needs dynamics ("heavy"), or up to
+//!   `max_batch` cases that need none ("light", from the layer rule: microseconds each, so they
+//!   share one journal `fsync`); heavy cases go first (longest first balances the end), light
+//!   ones fill in at the end, in batches no larger than an even share of what is left;
+//! - the outcomes of an assignment are persisted before the worker that sent them gets its next
+//!   one (the `Persist` actions precede the `Assign` in the same list);
+//! - cases held by a worker that dies, or whose lease expires, go back to the front of their
+//!   queue unchanged (same seed, same `attempt`: it was not the cases' fault);
 //! - a failed outcome is retried, `attempt + 1`, at the back of the queue, up to `max_retries`
 //!   times, then persisted as failed;
 //! - every case is persisted exactly once (late outcomes of killed workers are ignored);
@@ -19,20 +22,29 @@ use std::time::{Duration, Instant};
 
 use shared::protocol::{CaseOutcome, CaseTask};
 
+/// A case to dispatch, and whether it is light (needs no dynamics: it may share an assignment).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Job {
+    /// The case.
+    pub task: CaseTask,
+    /// True if the layer rule answers it without dynamics.
+    pub light: bool,
+}
+
 /// What happened.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Event {
-    /// A worker said hello and waits for a case.
+    /// A worker said hello and waits for cases.
     Hello {
         /// Its id.
         worker: u32,
     },
-    /// A worker sent the outcome of its case and waits for the next.
-    Outcome {
+    /// A worker sent the outcomes of its assignment and waits for the next.
+    Outcomes {
         /// Its id.
         worker: u32,
-        /// What the case gave.
-        outcome: Box<CaseOutcome>,
+        /// What the cases gave, in the assignment's order.
+        outcomes: Vec<CaseOutcome>,
     },
     /// A worker's process exited or its node is gone.
     Gone {
@@ -48,12 +60,12 @@ pub enum Event {
 /// What to do, in order.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Action {
-    /// Answer the worker's waiting request with this case.
+    /// Answer the worker's waiting request with these cases (1 to `max_batch`).
     Assign {
         /// The worker.
         worker: u32,
-        /// The case.
-        task: CaseTask,
+        /// The cases, to run in order.
+        tasks: Vec<CaseTask>,
     },
     /// Answer the worker's waiting request with "no more work".
     NoMoreWork {
@@ -107,9 +119,11 @@ pub enum Action {
 pub struct SchedParams {
     /// Workers to keep running.
     pub workers: usize,
+    /// Light cases in one assignment at most (1 ..= `protocol::MAX_BATCH`).
+    pub max_batch: usize,
     /// Retries of a failed case.
     pub max_retries: u32,
-    /// A case held longer than this is taken back and its worker killed.
+    /// An assignment held longer than this is taken back and its worker killed.
     pub lease: Duration,
     /// How long running cases may go on after a stop request.
     pub stop_grace: Duration,
@@ -127,8 +141,8 @@ enum WorkerState {
     Starting,
     /// Its request waits for an answer.
     Waiting,
-    /// Running a case since the instant.
-    Busy(usize, Instant),
+    /// Running the assignment in `Scheduler::held` since the instant.
+    Busy(Instant),
     /// Told there is no more work: its requests are ignored.
     Retired,
     /// Killed (lease expired, or the stop grace ended): its requests are ignored, and when it is
@@ -163,11 +177,16 @@ pub struct Counts {
 pub struct Scheduler {
     params: SchedParams,
     tasks: Vec<CaseTask>,
+    light: Vec<bool>,
     cases: Vec<CaseState>,
     losses: Vec<u32>,
     failed_starts: usize,
-    queue: VecDeque<usize>,
+    /// Queued cases that need dynamics, and those that do not.
+    heavy_queue: VecDeque<usize>,
+    light_queue: VecDeque<usize>,
     workers: BTreeMap<u32, WorkerState>,
+    /// The cases of each busy worker's assignment, in order.
+    held: BTreeMap<u32, Vec<usize>>,
     next_worker: u32,
     counts: Counts,
     stop_deadline: Option<Instant>,
@@ -175,18 +194,23 @@ pub struct Scheduler {
 }
 
 impl Scheduler {
-    /// A scheduler for `tasks`, and the actions that start it (the first workers; `Done` at
+    /// A scheduler for `jobs`, and the actions that start it (the first workers; `Done` at
     /// once when there is nothing to do).
-    pub fn new(tasks: Vec<CaseTask>, params: SchedParams) -> (Self, Vec<Action>) {
-        let n = tasks.len();
+    pub fn new(jobs: Vec<Job>, params: SchedParams) -> (Self, Vec<Action>) {
+        let n = jobs.len();
+        let params = SchedParams { max_batch: params.max_batch.clamp(1, shared::protocol::MAX_BATCH), ..params };
+        let light: Vec<bool> = jobs.iter().map(|j| j.light).collect();
         let mut s = Self {
             params,
             cases: vec![CaseState::Queued; n],
             losses: vec![0; n],
             failed_starts: 0,
-            queue: (0..n).collect(),
-            tasks,
+            heavy_queue: (0..n).filter(|&c| !light[c]).collect(),
+            light_queue: (0..n).filter(|&c| light[c]).collect(),
+            light,
+            tasks: jobs.into_iter().map(|j| j.task).collect(),
             workers: BTreeMap::new(),
+            held: BTreeMap::new(),
             next_worker: 0,
             counts: Counts { total: n, ..Counts::default() },
             stop_deadline: None,
@@ -223,7 +247,7 @@ impl Scheduler {
         let mut out = Vec::new();
         if self.finished {
             // Stragglers after the end: whoever still asks is sent home.
-            if let Event::Hello { worker } | Event::Outcome { worker, .. } = event {
+            if let Event::Hello { worker } | Event::Outcomes { worker, .. } = event {
                 out.push(Action::NoMoreWork { worker });
             }
             return out;
@@ -231,8 +255,8 @@ impl Scheduler {
         match event {
             Event::Hello { worker } => match self.workers.get(&worker) {
                 Some(WorkerState::Starting) => self.serve(worker, now, &mut out),
-                // A second hello from a worker holding a case (it restarted its loop): take the
-                // case back, then serve it as new.
+                // A second hello from a worker holding cases (it restarted its loop): take them
+                // back, then serve it as new.
                 Some(WorkerState::Busy(..)) | Some(WorkerState::Waiting) => {
                     self.requeue_held(worker);
                     self.serve(worker, now, &mut out);
@@ -241,12 +265,17 @@ impl Scheduler {
                     out.push(Action::NoMoreWork { worker })
                 }
             },
-            Event::Outcome { worker, outcome } => match self.workers.get(&worker).copied() {
-                Some(WorkerState::Busy(case, _)) if self.tasks[case].key == outcome.key => {
-                    self.finish_case(case, worker, outcome, &mut out);
+            Event::Outcomes { worker, outcomes } => match self.workers.get(&worker).copied() {
+                Some(WorkerState::Busy(_)) if self.answers_held(worker, &outcomes) => {
+                    let cases = self.held.remove(&worker).unwrap_or_default();
+                    for (case, outcome) in cases.into_iter().zip(outcomes) {
+                        self.finish_case(case, worker, outcome, &mut out);
+                    }
+                    self.workers.insert(worker, WorkerState::Waiting);
                     self.serve(worker, now, &mut out);
                 }
-                // An outcome for a case it does not hold: not trusted; the held case goes back.
+                // Outcomes that are not those of the cases it holds: not trusted; the held
+                // cases go back.
                 Some(WorkerState::Busy(..)) | Some(WorkerState::Waiting) | Some(WorkerState::Starting) => {
                     self.requeue_held(worker);
                     self.serve(worker, now, &mut out);
@@ -258,9 +287,7 @@ impl Scheduler {
             Event::Gone { worker } => {
                 if let Some(state) = self.workers.remove(&worker) {
                     self.counts.live_workers -= 1;
-                    if let WorkerState::Busy(case, _) = state {
-                        self.lose(case, worker, &mut out);
-                    }
+                    self.lose_held(worker, &mut out);
                     if state == WorkerState::Starting {
                         self.failed_starts += 1;
                     }
@@ -289,14 +316,12 @@ impl Scheduler {
                     .workers
                     .iter()
                     .filter_map(|(&w, s)| match s {
-                        WorkerState::Busy(_, since) if now.duration_since(*since) >= self.params.lease => Some(w),
+                        WorkerState::Busy(since) if now.duration_since(*since) >= self.params.lease => Some(w),
                         _ => None,
                     })
                     .collect();
                 for worker in expired {
-                    if let Some(WorkerState::Busy(case, _)) = self.workers.get(&worker).copied() {
-                        self.lose(case, worker, &mut out);
-                    }
+                    self.lose_held(worker, &mut out);
                     self.workers.insert(worker, WorkerState::Killed);
                     out.push(Action::KillWorker { worker });
                 }
@@ -373,18 +398,40 @@ impl Scheduler {
         out.push(Action::Done { unfinished: self.outstanding() });
     }
 
-    /// Gives `worker` (whose request waits) the next case, or parks it, or sends it home.
+    /// True if `outcomes` are those of the cases `worker` holds, in order.
+    fn answers_held(&self, worker: u32, outcomes: &[CaseOutcome]) -> bool {
+        let held = self.held.get(&worker).map_or(&[][..], Vec::as_slice);
+        held.len() == outcomes.len() && held.iter().zip(outcomes).all(|(&c, o)| self.tasks[c].key == o.key)
+    }
+
+    /// The next assignment: one heavy case, else an even share of the light ones left (at least
+    /// one, at most `max_batch`).
+    fn next_batch(&mut self) -> Vec<usize> {
+        if let Some(case) = self.heavy_queue.pop_front() {
+            return vec![case];
+        }
+        let share = self.light_queue.len().div_ceil(self.params.workers.max(1));
+        let n = share.clamp(1, self.params.max_batch).min(self.light_queue.len());
+        self.light_queue.drain(..n).collect()
+    }
+
+    /// Gives `worker` (whose request waits) the next cases, or parks it, or sends it home.
     fn serve(&mut self, worker: u32, now: Instant, out: &mut Vec<Action>) {
         if self.stopping() {
             self.workers.insert(worker, WorkerState::Retired);
             out.push(Action::NoMoreWork { worker });
             return;
         }
-        if let Some(case) = self.queue.pop_front() {
-            debug_assert_eq!(self.cases[case], CaseState::Queued);
-            self.cases[case] = CaseState::Running;
-            self.workers.insert(worker, WorkerState::Busy(case, now));
-            out.push(Action::Assign { worker, task: self.tasks[case] });
+        let batch = self.next_batch();
+        if !batch.is_empty() {
+            for &case in &batch {
+                debug_assert_eq!(self.cases[case], CaseState::Queued);
+                self.cases[case] = CaseState::Running;
+            }
+            let tasks = batch.iter().map(|&c| self.tasks[c]).collect();
+            self.workers.insert(worker, WorkerState::Busy(now));
+            self.held.insert(worker, batch);
+            out.push(Action::Assign { worker, tasks });
         } else if self.outstanding() == 0 {
             self.workers.insert(worker, WorkerState::Retired);
             out.push(Action::NoMoreWork { worker });
@@ -400,24 +447,46 @@ impl Scheduler {
         let waiting: Vec<u32> =
             self.workers.iter().filter(|(_, s)| **s == WorkerState::Waiting).map(|(&w, _)| w).collect();
         for worker in waiting {
-            if self.queue.is_empty() && self.outstanding() > 0 && !self.stopping() {
+            if self.queue_is_empty() && self.outstanding() > 0 && !self.stopping() {
                 break;
             }
             self.serve(worker, now, out);
         }
     }
 
-    fn requeue(&mut self, case: usize) {
-        self.cases[case] = CaseState::Queued;
-        self.queue.push_front(case);
+    fn queue_is_empty(&self) -> bool {
+        self.heavy_queue.is_empty() && self.light_queue.is_empty()
     }
 
-    /// A case lost with its worker: back to the front of the queue unchanged, or, lost too
+    fn queue_of(&mut self, case: usize) -> &mut VecDeque<usize> {
+        if self.light[case] {
+            &mut self.light_queue
+        } else {
+            &mut self.heavy_queue
+        }
+    }
+
+    /// Cases back to the front of their queues, in their order.
+    fn requeue(&mut self, cases: &[usize]) {
+        for &case in cases.iter().rev() {
+            self.cases[case] = CaseState::Queued;
+            self.queue_of(case).push_front(case);
+        }
+    }
+
+    /// The cases `worker` held, lost with it (see [`Self::lose`]).
+    fn lose_held(&mut self, worker: u32, out: &mut Vec<Action>) {
+        for case in self.held.remove(&worker).unwrap_or_default().into_iter().rev() {
+            self.lose(case, worker, out);
+        }
+    }
+
+    /// A case lost with its worker: back to the front of its queue unchanged, or, lost too
     /// often, persisted as failed.
     fn lose(&mut self, case: usize, worker: u32, out: &mut Vec<Action>) {
         self.losses[case] += 1;
         if self.losses[case] <= self.params.max_losses {
-            self.requeue(case);
+            self.requeue(&[case]);
             return;
         }
         let task = self.tasks[case];
@@ -434,20 +503,20 @@ impl Scheduler {
     }
 
     fn requeue_held(&mut self, worker: u32) {
-        if let Some(WorkerState::Busy(case, _)) = self.workers.get(&worker).copied() {
-            self.requeue(case);
+        if let Some(cases) = self.held.remove(&worker) {
+            self.requeue(&cases);
             self.workers.insert(worker, WorkerState::Waiting);
         }
     }
 
-    fn finish_case(&mut self, case: usize, worker: u32, outcome: Box<CaseOutcome>, out: &mut Vec<Action>) {
+    fn finish_case(&mut self, case: usize, worker: u32, outcome: CaseOutcome, out: &mut Vec<Action>) {
         let task = self.tasks[case];
         debug_assert_eq!(self.cases[case], CaseState::Running, "a case is persisted once");
         if outcome.is_failed() && task.attempt < self.params.max_retries {
             let again = CaseTask { attempt: task.attempt + 1, ..task };
             self.tasks[case] = again;
             self.cases[case] = CaseState::Queued;
-            self.queue.push_back(case);
+            self.queue_of(case).push_back(case);
             out.push(Action::Retry { task: again, worker, message: outcome.failure.as_str().to_owned() });
         } else {
             self.cases[case] = CaseState::Persisted;
@@ -455,9 +524,8 @@ impl Scheduler {
             if outcome.is_failed() {
                 self.counts.failed += 1;
             }
-            out.push(Action::Persist { task, outcome, worker, attempts: task.attempt + 1 });
+            out.push(Action::Persist { task, outcome: Box::new(outcome), worker, attempts: task.attempt + 1 });
         }
-        self.workers.insert(worker, WorkerState::Waiting);
     }
 }
 

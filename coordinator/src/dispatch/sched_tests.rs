@@ -6,13 +6,15 @@ fn task(key: u64) -> CaseTask {
     CaseTask { key, point: 0, tuft: key as u32, layer: 1, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 }
 }
 
-fn tasks(n: u64) -> Vec<CaseTask> {
-    (0..n).map(|k| task(100 + k)).collect()
+/// `n` cases that need dynamics (each its own assignment).
+fn tasks(n: u64) -> Vec<Job> {
+    (0..n).map(|k| Job { task: task(100 + k), light: false }).collect()
 }
 
 fn params(workers: usize) -> SchedParams {
     SchedParams {
         workers,
+        max_batch: 4,
         max_retries: 2,
         lease: Duration::from_secs(60),
         stop_grace: Duration::from_secs(10),
@@ -22,21 +24,34 @@ fn params(workers: usize) -> SchedParams {
 }
 
 /// A done outcome, as a worker sends it.
-fn done(key: u64) -> Box<CaseOutcome> {
+fn done(key: u64) -> CaseOutcome {
     let o = CaseOutcome { key, w_percent: 50.0, status: 1, ..CaseOutcome::default() };
     assert!(!o.is_failed());
-    Box::new(o)
+    o
 }
 
-fn failed(key: u64, message: &str) -> Box<CaseOutcome> {
-    Box::new(CaseOutcome::failed(key, message))
+fn failed(key: u64, message: &str) -> CaseOutcome {
+    CaseOutcome::failed(key, message)
 }
 
-fn assigned(actions: &[Action], worker: u32) -> Option<CaseTask> {
+/// The outcome of one case as a worker sends it.
+fn one(worker: u32, outcome: CaseOutcome) -> Event {
+    Event::Outcomes { worker, outcomes: vec![outcome] }
+}
+
+/// The cases assigned to `worker`, if any.
+fn batch(actions: &[Action], worker: u32) -> Option<Vec<CaseTask>> {
     actions.iter().find_map(|a| match a {
-        Action::Assign { worker: w, task } if *w == worker => Some(*task),
+        Action::Assign { worker: w, tasks } if *w == worker => Some(tasks.clone()),
         _ => None,
     })
+}
+
+/// The one case assigned to `worker`, if any.
+fn assigned(actions: &[Action], worker: u32) -> Option<CaseTask> {
+    let tasks = batch(actions, worker)?;
+    assert_eq!(tasks.len(), 1, "a heavy case travels alone: {tasks:?}");
+    Some(tasks[0])
 }
 
 #[test]
@@ -55,9 +70,10 @@ fn every_case_is_persisted_exactly_once_and_a_worker_holds_one_case_at_a_time() 
     while let Some(ev) = pending.pop() {
         for a in s.handle(ev, t0) {
             match a {
-                Action::Assign { worker, task } => {
+                Action::Assign { worker, tasks } => {
+                    let [task] = tasks[..] else { panic!("a heavy case travels alone: {tasks:?}") };
                     assert!(holding.insert(worker, task.key).is_none(), "worker {worker} got a second case");
-                    pending.insert(0, Event::Outcome { worker, outcome: done(task.key) });
+                    pending.insert(0, one(worker, done(task.key)));
                 }
                 Action::Persist { task, worker, attempts, .. } => {
                     assert_eq!(holding.remove(&worker), Some(task.key));
@@ -83,7 +99,7 @@ fn an_outcome_is_persisted_before_the_worker_gets_its_next_case() {
     let (mut s, _) = Scheduler::new(tasks(3), params(1));
     let a = s.handle(Event::Hello { worker: 0 }, t0);
     let first = assigned(&a, 0).expect("a case");
-    let a = s.handle(Event::Outcome { worker: 0, outcome: done(first.key) }, t0);
+    let a = s.handle(one(0, done(first.key)), t0);
     let persist = a.iter().position(|x| matches!(x, Action::Persist { .. })).expect("persist");
     let assign = a.iter().position(|x| matches!(x, Action::Assign { .. })).expect("assign");
     assert!(persist < assign, "{a:?}");
@@ -113,12 +129,12 @@ fn an_expired_lease_kills_the_worker_its_case_runs_elsewhere_and_its_late_outcom
     let a = s.handle(Event::Tick, t0 + Duration::from_secs(60));
     assert_eq!(a, vec![Action::KillWorker { worker: 0 }]);
     // The late outcome of the killed worker is not persisted.
-    let a = s.handle(Event::Outcome { worker: 0, outcome: done(held.key) }, later);
+    let a = s.handle(one(0, done(held.key)), later);
     assert_eq!(a, vec![Action::NoMoreWork { worker: 0 }]);
     // Its exit starts a replacement, which gets the case back.
     assert_eq!(s.handle(Event::Gone { worker: 0 }, later), vec![Action::StartWorker { worker: 2 }]);
     assert_eq!(assigned(&s.handle(Event::Hello { worker: 2 }, later), 2), Some(held));
-    let a = s.handle(Event::Outcome { worker: 1, outcome: done(other.key) }, later);
+    let a = s.handle(one(1, done(other.key)), later);
     assert!(matches!(a[0], Action::Persist { .. }));
 }
 
@@ -128,7 +144,7 @@ fn a_failed_case_is_retried_up_to_the_limit_then_persisted_as_failed() {
     let (mut s, _) = Scheduler::new(tasks(1), params(1));
     let mut t = assigned(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("case");
     for attempt in 1..=2 {
-        let a = s.handle(Event::Outcome { worker: 0, outcome: failed(t.key, "boom") }, t0);
+        let a = s.handle(one(0, failed(t.key, "boom")), t0);
         match &a[0] {
             Action::Retry { task, message, .. } => {
                 assert_eq!(task.attempt, attempt);
@@ -139,7 +155,7 @@ fn a_failed_case_is_retried_up_to_the_limit_then_persisted_as_failed() {
         t = assigned(&a, 0).expect("the case again");
         assert_eq!(t.attempt, attempt);
     }
-    let a = s.handle(Event::Outcome { worker: 0, outcome: failed(t.key, "boom") }, t0);
+    let a = s.handle(one(0, failed(t.key, "boom")), t0);
     match &a[0] {
         Action::Persist { outcome, attempts, .. } => {
             assert!(outcome.is_failed());
@@ -157,11 +173,11 @@ fn a_parked_worker_gets_a_case_that_comes_back() {
     let (mut s, _) = Scheduler::new(tasks(2), params(2));
     let first = assigned(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("case");
     let second = assigned(&s.handle(Event::Hello { worker: 1 }, t0), 1).expect("case");
-    let a = s.handle(Event::Outcome { worker: 0, outcome: done(first.key) }, t0);
+    let a = s.handle(one(0, done(first.key)), t0);
     assert!(matches!(a[..], [Action::Persist { .. }]), "nothing to give, the request is kept: {a:?}");
     // Worker 1 dies: its case goes to the parked worker 0 (and no replacement is needed).
     let a = s.handle(Event::Gone { worker: 1 }, t0);
-    assert_eq!(a, vec![Action::Assign { worker: 0, task: second }]);
+    assert_eq!(a, vec![Action::Assign { worker: 0, tasks: vec![second] }]);
 }
 
 #[test]
@@ -171,7 +187,7 @@ fn after_a_stop_nothing_is_assigned_and_running_cases_may_finish() {
     let held = assigned(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("case");
     assert!(s.handle(Event::Stop, t0).is_empty());
     assert_eq!(s.handle(Event::Hello { worker: 1 }, t0), vec![Action::NoMoreWork { worker: 1 }]);
-    let a = s.handle(Event::Outcome { worker: 0, outcome: done(held.key) }, t0);
+    let a = s.handle(one(0, done(held.key)), t0);
     assert!(matches!(a[0], Action::Persist { .. }));
     assert_eq!(a[1..], [Action::NoMoreWork { worker: 0 }, Action::Done { unfinished: 4 }]);
     // Workers leaving after a stop are not replaced.
@@ -219,7 +235,7 @@ fn an_outcome_for_a_case_the_worker_does_not_hold_is_not_persisted() {
     let t0 = Instant::now();
     let (mut s, _) = Scheduler::new(tasks(2), params(1));
     let held = assigned(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("case");
-    let a = s.handle(Event::Outcome { worker: 0, outcome: done(999) }, t0);
+    let a = s.handle(one(0, done(999)), t0);
     assert!(!a.iter().any(|x| matches!(x, Action::Persist { .. })));
     assert_eq!(assigned(&a, 0), Some(held), "the held case is given again");
 }
@@ -246,4 +262,80 @@ fn a_case_that_keeps_killing_its_worker_is_persisted_as_failed_and_the_sweep_goe
     }
     // Workers that had said hello are replaced without limit: the sweep goes on.
     assert!(matches!(a[1], Action::StartWorker { .. }), "{a:?}");
+}
+
+/// Heavy cases 100.., then light cases 200.. .
+fn mixed(heavy: u64, light: u64) -> Vec<Job> {
+    let mut v = tasks(heavy);
+    v.extend((0..light).map(|k| Job { task: task(200 + k), light: true }));
+    v
+}
+
+fn keys(tasks: &[CaseTask]) -> Vec<u64> {
+    tasks.iter().map(|t| t.key).collect()
+}
+
+#[test]
+fn heavy_cases_go_first_alone_then_light_ones_in_even_shares_of_at_most_max_batch() {
+    let t0 = Instant::now();
+    // 2 workers, max_batch 4: 1 heavy, then 13 light in shares ceil(left / 2) capped at 4.
+    let (mut s, _) = Scheduler::new(mixed(1, 13), params(2));
+    assert_eq!(assigned(&s.handle(Event::Hello { worker: 0 }, t0), 0).map(|t| t.key), Some(100));
+    let mut sizes = Vec::new();
+    let mut next = s.handle(Event::Hello { worker: 1 }, t0);
+    let mut worker = 1;
+    while let Some(tasks) = batch(&next, worker) {
+        sizes.push(tasks.len());
+        next = s.handle(Event::Outcomes { worker, outcomes: tasks.iter().map(|t| done(t.key)).collect() }, t0);
+        // The outcomes of the whole batch are persisted before the next assignment.
+        let assign = next.iter().position(|a| matches!(a, Action::Assign { .. })).unwrap_or(next.len());
+        assert_eq!(next[..assign].iter().filter(|a| matches!(a, Action::Persist { .. })).count(), tasks.len());
+        worker = 1;
+    }
+    assert_eq!(sizes, vec![4, 4, 3, 1, 1], "13 → 4 (cap), 9 → 4 (cap), 5 → 3, 2 → 1, 1 → 1");
+    assert_eq!(s.counts().done, 13);
+}
+
+#[test]
+fn a_dead_workers_batch_goes_back_to_the_front_in_order() {
+    let t0 = Instant::now();
+    let (mut s, _) = Scheduler::new(mixed(0, 10), params(2));
+    let first = batch(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("a batch");
+    assert_eq!(keys(&first), vec![200, 201, 202, 203]);
+    let second = batch(&s.handle(Event::Hello { worker: 1 }, t0), 1).expect("a batch");
+    assert_eq!(keys(&second), vec![204, 205, 206]);
+    assert_eq!(s.handle(Event::Gone { worker: 0 }, t0), vec![Action::StartWorker { worker: 2 }]);
+    // 7 queued now (the 4 lost, then 207..209): a share of 4, the lost ones first, unchanged.
+    let again = batch(&s.handle(Event::Hello { worker: 2 }, t0), 2).expect("a batch");
+    assert_eq!(again, first, "same cases, same order, same attempts");
+}
+
+#[test]
+fn outcomes_that_are_not_the_held_batch_are_not_persisted_and_the_batch_is_given_again() {
+    let t0 = Instant::now();
+    let (mut s, _) = Scheduler::new(mixed(0, 3), params(1));
+    let held = batch(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("a batch");
+    assert_eq!(held.len(), 3);
+    // Two of the three, or all three in another order: neither is trusted.
+    for outcomes in [vec![done(200), done(201)], vec![done(201), done(200), done(202)]] {
+        let a = s.handle(Event::Outcomes { worker: 0, outcomes }, t0);
+        assert!(!a.iter().any(|x| matches!(x, Action::Persist { .. })), "{a:?}");
+        assert_eq!(batch(&a, 0), Some(held.clone()));
+    }
+    let a = s.handle(Event::Outcomes { worker: 0, outcomes: held.iter().map(|t| done(t.key)).collect() }, t0);
+    assert_eq!(a.iter().filter(|x| matches!(x, Action::Persist { .. })).count(), 3);
+    assert_eq!(a.last(), Some(&Action::Done { unfinished: 0 }));
+}
+
+#[test]
+fn a_failed_case_of_a_batch_is_retried_alone_and_the_others_are_persisted() {
+    let t0 = Instant::now();
+    let (mut s, _) = Scheduler::new(mixed(0, 3), params(1));
+    let held = batch(&s.handle(Event::Hello { worker: 0 }, t0), 0).expect("a batch");
+    let outcomes = vec![done(held[0].key), failed(held[1].key, "boom"), done(held[2].key)];
+    let a = s.handle(Event::Outcomes { worker: 0, outcomes }, t0);
+    assert_eq!(a.iter().filter(|x| matches!(x, Action::Persist { .. })).count(), 2);
+    assert!(matches!(&a[1], Action::Retry { task, .. } if task.key == held[1].key && task.attempt == 1), "{a:?}");
+    let again = batch(&a, 0).expect("the retry");
+    assert_eq!((keys(&again), again[0].attempt), (vec![held[1].key], 1));
 }

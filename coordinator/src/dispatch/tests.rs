@@ -18,13 +18,15 @@ fn config_file(dir: &Path) -> PathBuf {
     p
 }
 
-/// `tufts` × layers 1..=5 at 700 rpm, 8 thou, keys from `base`.
-fn below_gauge(base: u64, tufts: u32) -> Vec<CaseTask> {
+/// `tufts` × layers 1..=5 at 700 rpm, 8 thou, keys from `base`, dispatched as light (batched)
+/// or heavy (one per assignment) cases.
+fn below_gauge(base: u64, tufts: u32, light: bool) -> Vec<Job> {
     let mut v = Vec::new();
     for tuft in 0..tufts {
         for layer in 1..=5 {
             let key = base + u64::from(tuft) * 10 + u64::from(layer);
-            v.push(CaseTask { key, point: 0, tuft, layer, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 });
+            let task = CaseTask { key, point: 0, tuft, layer, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+            v.push(Job { task, light });
         }
     }
     v
@@ -44,6 +46,7 @@ struct Record {
     duplicates: Vec<u64>,
     workers: Vec<u32>,
     on_nth: Option<(usize, Box<dyn FnMut()>)>,
+    commits: usize,
 }
 
 impl Sink for Record {
@@ -60,12 +63,17 @@ impl Sink for Record {
         Ok(())
     }
 
+    fn commit(&mut self) -> anyhow::Result<()> {
+        self.commits += 1;
+        Ok(())
+    }
+
     fn progress(&mut self, _p: &Progress) {}
 }
 
-fn assert_all_once(rec: &Record, tasks: &[CaseTask]) {
+fn assert_all_once(rec: &Record, jobs: &[Job]) {
     assert!(rec.duplicates.is_empty(), "persisted twice: {:?}", rec.duplicates);
-    let want: Vec<u64> = tasks.iter().map(|t| t.key).collect();
+    let want: Vec<u64> = jobs.iter().map(|j| j.task.key).collect();
     let mut want = want;
     want.sort_unstable();
     let got: Vec<u64> = rec.seen.keys().copied().collect();
@@ -100,19 +108,55 @@ fn worker_pid(run: &str, id: u32) -> Option<u32> {
 #[test]
 fn below_gauge_cases_on_two_workers_complete_each_exactly_once() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let tasks = below_gauge(1000, 4);
-    let opts = options("two", 2, config_file(dir.path()));
-    let mut rec = Record::default();
+    for light in [false, true] {
+        let tasks = below_gauge(1000, 4, light);
+        let opts = options(if light { "two-light" } else { "two" }, 2, config_file(dir.path()));
+        let mut rec = Record::default();
+        let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
+        assert_eq!(end, DispatchEnd::Completed);
+        assert_all_once(&rec, &tasks);
+        assert!(rec.seen.values().all(|(_, _, attempts)| *attempts == 1));
+        // Heavy cases commit one by one (or two, when both workers answer in one wake); light
+        // ones in batches: 20 cases on 2 workers are 5 assignments (shares of 10, 5, 3, 1, 1).
+        if light {
+            assert!(rec.commits <= 5, "{} commits for 20 light cases", rec.commits);
+        } else {
+            assert!(rec.commits >= 10, "{} commits for 20 heavy cases", rec.commits);
+        }
+    }
+}
+
+#[test]
+fn a_sigkilled_worker_holding_a_batch_loses_none_of_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let tasks = below_gauge(9000, 8, true);
+    let mut opts = options("kill-batch", 2, config_file(dir.path()));
+    // Batches of at most 5 light cases of ≥ 20 ms: worker 0 is killed once 5 cases are in, while
+    // it holds a batch.
+    opts.max_batch = 5;
+    opts.worker_args = vec!["--test-delay-ms".into(), "20".into()];
+    let run = opts.run_id.clone();
+    let mut rec = Record {
+        on_nth: Some((
+            5,
+            Box::new(move || {
+                let pid = worker_pid(&run, 0).expect("worker 0 runs");
+                let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
+                assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
+            }),
+        )),
+        ..Record::default()
+    };
     let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
     assert_eq!(end, DispatchEnd::Completed);
     assert_all_once(&rec, &tasks);
-    assert!(rec.seen.values().all(|(_, _, attempts)| *attempts == 1));
+    assert!(rec.workers.iter().any(|&w| w >= 2), "a replacement worker ran cases: {:?}", rec.workers);
 }
 
 #[test]
 fn a_sigkilled_worker_loses_no_case_and_is_replaced() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let tasks = below_gauge(2000, 8);
+    let tasks = below_gauge(2000, 8, false);
     let mut opts = options("kill", 2, config_file(dir.path()));
     // 40 cases of ≥ 20 ms on 2 workers: ~0.4 s, so the kill lands mid-sweep.
     opts.worker_args = vec!["--test-delay-ms".into(), "20".into()];
@@ -142,7 +186,7 @@ fn a_worker_of_another_protocol_version_is_rejected() {
     let mut opts = options("version", 1, config_file(dir.path()));
     opts.worker_args = vec!["--fake-protocol-version".into(), "999".into()];
     let mut rec = Record::default();
-    let err = dispatch(below_gauge(3000, 1), &opts, &mut rec).expect_err("a mismatch is an error");
+    let err = dispatch(below_gauge(3000, 1, false), &opts, &mut rec).expect_err("a mismatch is an error");
     let msg = format!("{err:#}");
     assert!(msg.contains("protocol version 999"), "{msg}");
     assert!(rec.seen.is_empty());
@@ -154,12 +198,12 @@ fn two_dispatches_with_different_run_ids_at_once_do_not_meet() {
     let config = config_file(dir.path());
     let run_one = |tag: &'static str, base: u64, config: PathBuf| {
         std::thread::spawn(move || {
-            let tasks = below_gauge(base, 3);
+            let tasks = below_gauge(base, 3, false);
             let mut opts = options(tag, 1, config);
             opts.worker_args = vec!["--test-delay-ms".into(), "5".into()];
             let mut rec = Record::default();
             let end = dispatch(tasks.clone(), &opts, &mut rec).map_err(|e| format!("{e:#}"));
-            (end, rec.seen.keys().copied().collect::<Vec<_>>(), tasks.iter().map(|t| t.key).collect::<Vec<_>>())
+            (end, rec.seen.keys().copied().collect::<Vec<_>>(), tasks.iter().map(|j| j.task.key).collect::<Vec<_>>())
         })
     };
     let a = run_one("par-a", 4000, config.clone());
@@ -182,12 +226,12 @@ fn a_second_dispatch_of_the_same_run_is_refused() {
         let opts = opts.clone();
         std::thread::spawn(move || {
             let mut rec = Record::default();
-            dispatch(below_gauge(6000, 2), &opts, &mut rec).map_err(|e| format!("{e:#}"))
+            dispatch(below_gauge(6000, 2, false), &opts, &mut rec).map_err(|e| format!("{e:#}"))
         })
     };
     std::thread::sleep(Duration::from_millis(150));
     let mut rec = Record::default();
-    let second = dispatch(below_gauge(7000, 1), &opts, &mut rec);
+    let second = dispatch(below_gauge(7000, 1, false), &opts, &mut rec);
     let msg = format!("{:#}", second.expect_err("the run is taken"));
     assert!(msg.contains("another coordinator"), "{msg}");
     assert_eq!(first.join().expect("thread"), Ok(DispatchEnd::Completed));
@@ -211,7 +255,7 @@ fn sigint_stops_the_dispatch_lets_running_cases_finish_and_stops_the_workers() {
 #[ignore = "run by sigint_stops_the_dispatch_lets_running_cases_finish_and_stops_the_workers"]
 fn sigint_inner() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let tasks = below_gauge(8000, 8);
+    let tasks = below_gauge(8000, 8, false);
     let mut opts = options("sigint", 2, config_file(dir.path()));
     opts.worker_args = vec!["--test-delay-ms".into(), "30".into()];
     let run = opts.run_id.clone();
@@ -231,8 +275,10 @@ fn sigint_inner() {
     assert!(unfinished > 0);
     assert_eq!(rec.seen.len() + unfinished, tasks.len(), "every case is either persisted or unfinished");
     assert!(rec.duplicates.is_empty());
-    // Cases running at the stop were let finish: at most one per worker after the third.
-    assert!(rec.seen.len() <= 3 + 2, "{} persisted", rec.seen.len());
+    // Cases running at the stop were let finish, and nothing new was started: the signal is seen
+    // at the next wake, so the other worker's outcome may be persisted in the same wake as the
+    // third (1), and each worker may finish the case it was given with it (2).
+    assert!(rec.seen.len() <= 3 + 1 + 2, "{} persisted", rec.seen.len());
     for id in 0..4 {
         assert_eq!(worker_pid(&run, id), None, "worker {id} still runs");
     }
@@ -244,16 +290,19 @@ fn sigint_inner() {
 fn dispatch_overhead() {
     let dir = tempfile::tempdir().expect("tempdir");
     let n: u32 = std::env::var("TSW_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(4000);
-    // Four tufts (generated once per worker), layers 1..=5, n distinct keys.
-    let tasks: Vec<CaseTask> = (0..n)
-        .map(|i| CaseTask {
-            key: 10_000 + u64::from(i),
-            point: 0,
-            tuft: i % 4,
-            layer: 1 + i % 5,
-            attempt: 0,
-            speed_rpm: 700.0,
-            gauge_thou: 8.0,
+    // Four tufts (generated once per worker), layers 1..=5 (light: batched), n distinct keys.
+    let tasks: Vec<Job> = (0..n)
+        .map(|i| Job {
+            task: CaseTask {
+                key: 10_000 + u64::from(i),
+                point: 0,
+                tuft: i % 4,
+                layer: 1 + i % 5,
+                attempt: 0,
+                speed_rpm: 700.0,
+                gauge_thou: 8.0,
+            },
+            light: true,
         })
         .collect();
     let opts = options("bench", 2, config_file(dir.path()));

@@ -51,23 +51,23 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     }
     let mut finished: std::collections::BTreeMap<CaseKey, CaseRecord> =
         replay.records.into_iter().map(|r| (r.key, r)).collect();
-    let tasks = plan::tasks(&plan.sweep, &finished);
+    let jobs = plan::jobs(&plan.sweep, &finished);
     tracing::info!(
         cases = plan.sweep.cases.len(),
-        already_done = plan.sweep.cases.len() - tasks.len(),
-        to_run = tasks.len(),
+        already_done = plan.sweep.cases.len() - jobs.len(),
+        to_run = jobs.len(),
         workers = plan.workers,
         out = %out.display(),
         "sweep"
     );
-    let end = if tasks.is_empty() {
+    let end = if jobs.is_empty() {
         DispatchEnd::Completed
     } else {
         let mut opts = DispatchOptions::new(run_id(out)?, plan.workers, find_worker_exe()?, worker_config);
         opts.max_retries = plan.max_retries;
         opts.lease = plan.lease;
-        let mut s = sink::JournalSink::new(&plan.sweep, journal, plan.sweep.cases.len() - tasks.len());
-        let end = dispatch(tasks, &opts, &mut s)?;
+        let mut s = sink::JournalSink::new(&plan.sweep, journal, plan.sweep.cases.len() - jobs.len());
+        let end = dispatch(jobs, &opts, &mut s)?;
         finished.extend(s.into_records().into_iter().map(|r| (r.key, r)));
         end
     };

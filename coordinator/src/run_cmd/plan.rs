@@ -11,6 +11,7 @@ use shared::sweep::{
 };
 
 use super::bad;
+use crate::dispatch::Job;
 use crate::report::{read_measured, Measured};
 
 /// `tuftsweep run`'s raw arguments.
@@ -99,15 +100,17 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
     })
 }
 
-/// The cases of the plan the journal does not hold, in key order.
-pub fn tasks(sweep: &SweepPlan, finished: &BTreeMap<CaseKey, CaseRecord>) -> Vec<CaseTask> {
+/// The cases of the plan the journal does not hold, in key order; those below the gauge are
+/// light (they may share an assignment).
+pub fn jobs(sweep: &SweepPlan, finished: &BTreeMap<CaseKey, CaseRecord>) -> Vec<Job> {
     sweep
         .cases
         .iter()
         .filter(|c| !finished.contains_key(&c.key))
         .map(|c| {
             let p = sweep.point(c);
-            CaseTask {
+            let light = shared::sim::below_gauge(&p.config, c.layer);
+            let task = CaseTask {
                 key: c.key.0,
                 point: c.point,
                 tuft: c.tuft,
@@ -115,7 +118,8 @@ pub fn tasks(sweep: &SweepPlan, finished: &BTreeMap<CaseKey, CaseRecord>) -> Vec
                 attempt: 0,
                 speed_rpm: p.speed_rpm,
                 gauge_thou: p.gauge_thou,
-            }
+            };
+            Job { task, light }
         })
         .collect()
 }

@@ -1,5 +1,6 @@
-//! The run's sink (every finished case appended to the journal, fsync'ed, before its worker is
-//! answered; progress lines through `tracing`) and the results read back from the journal.
+//! The run's sink (the finished cases of one wake appended to the journal with one write and one
+//! fsync before their workers are answered; progress lines through `tracing`) and the results
+//! read back from the journal.
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -16,6 +17,8 @@ pub struct JournalSink<'a> {
     cases: HashMap<u64, &'a CasePlan>,
     journal: Journal<CaseRecord>,
     records: Vec<CaseRecord>,
+    /// Records given to `finished` and not yet committed.
+    uncommitted: Vec<CaseRecord>,
     /// Cases the journal held before this dispatch.
     before: usize,
     total: usize,
@@ -25,10 +28,10 @@ impl<'a> JournalSink<'a> {
     /// A sink for the cases of `sweep`, `before` of which the journal holds already.
     pub fn new(sweep: &'a SweepPlan, journal: Journal<CaseRecord>, before: usize) -> Self {
         let cases = sweep.cases.iter().map(|c| (c.key.0, c)).collect();
-        Self { cases, journal, records: Vec::new(), before, total: sweep.cases.len() }
+        Self { cases, journal, records: Vec::new(), uncommitted: Vec::new(), before, total: sweep.cases.len() }
     }
 
-    /// The records appended by this dispatch.
+    /// The records appended (and committed) by this dispatch.
     pub fn into_records(self) -> Vec<CaseRecord> {
         self.records
     }
@@ -75,8 +78,13 @@ impl Sink for JournalSink<'_> {
         if r.status == CaseStatus::Failed {
             tracing::warn!(key = %r.key, attempts, failure = r.failure.as_deref().unwrap_or(""), "case failed");
         }
-        self.journal.append(&r)?;
-        self.records.push(r);
+        self.uncommitted.push(r);
+        Ok(())
+    }
+
+    fn commit(&mut self) -> anyhow::Result<()> {
+        self.journal.append_all(&self.uncommitted)?;
+        self.records.append(&mut self.uncommitted);
         Ok(())
     }
 

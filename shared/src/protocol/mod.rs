@@ -1,15 +1,15 @@
 //! The sweep's wire protocol over iceoryx2: the only module that uses iceoryx2 (STYLE.md).
 //!
 //! - `wire` — the `#[repr(C)]` zero-copy payloads: a worker's [`WorkerRequest`] (hello, or the
-//!   outcome of its last case, which is also "ready for the next"), the coordinator's
-//!   [`CoordinatorResponse`] (a [`CaseTask`], no more work, or rejected), and their conversions
-//!   from `sim` types;
+//!   outcomes of its last assignment, which is also "ready for the next"), the coordinator's
+//!   [`CoordinatorResponse`] (a [`TaskBatch`] of up to [`MAX_BATCH`] [`CaseTask`]s, no more
+//!   work, or rejected), and their conversions from `sim` types;
 //! - `services` — the run's iceoryx2 configuration (a prefix unique to the run), the services
 //!   with limits sized from the worker count, and the cleanup of dead processes' resources.
 //!
 //! Workers pull: the coordinator is the only server of the request–response service `cases`;
-//! each worker is a client that sends "hello" and then "here is my last outcome, give me the
-//! next case". Every request is followed by a notification on the event service of the same
+//! each worker is a client that sends "hello" and then "here are my last outcomes, give me the
+//! next cases". Every request is followed by a notification on the event service of the same
 //! name, and every response by a notification on the worker's own event service, so both sides
 //! block in a `WaitSet` instead of polling.
 
@@ -26,9 +26,10 @@ pub use services::{
     Ipc, Limits, ProtocolError, RunId,
 };
 pub use wire::{
-    reason_code, reason_from_code, CaseOutcome, CaseStatus, CaseTask, CoordinatorResponse, FailureText, RejectReason,
-    RequestKind, ResponseKind, WorkerRequest, FAILURE_CAPACITY,
+    reason_code, reason_from_code, CaseOutcome, CaseStatus, CaseTask, CoordinatorResponse, FailureText, OutcomeBatch,
+    RejectReason, RequestKind, ResponseKind, TaskBatch, WorkerRequest, FAILURE_CAPACITY, MAX_BATCH,
 };
 
 /// The version of this protocol; the coordinator rejects a worker whose hello carries another.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// Version 2: assignments and outcomes travel in batches ([`TaskBatch`], [`OutcomeBatch`]).
+pub const PROTOCOL_VERSION: u32 = 2;

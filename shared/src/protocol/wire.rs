@@ -14,6 +14,11 @@ use crate::sim::{CaseResult, Reason};
 /// Bytes of a failure message that travel; longer messages are truncated at a char boundary.
 pub const FAILURE_CAPACITY: usize = 480;
 
+/// Cases in one assignment, and outcomes in one request, at most. Batches let cases that need
+/// no dynamics (microseconds each) share one journal `fsync` (milliseconds); a case that needs
+/// dynamics travels alone.
+pub const MAX_BATCH: usize = 128;
+
 /// One case to run: which point (its speed and gauge), which tuft, which layer, and how many
 /// times it failed before.
 #[repr(C)]
@@ -82,6 +87,72 @@ impl PartialEq for FailureText {
         self.as_str() == other.as_str()
     }
 }
+
+/// Defines a fixed-capacity batch payload of `$item`s (at most [`MAX_BATCH`]), with its
+/// constructor from a slice and its view as a slice; `Debug` and `PartialEq` see only the used
+/// part.
+macro_rules! batch {
+    ($(#[$doc:meta])* $name:ident, $item:ty, $type_name:literal) => {
+        $(#[$doc])*
+        #[repr(C)]
+        #[derive(Clone, Copy, ZeroCopySend)]
+        #[type_name($type_name)]
+        pub struct $name {
+            len: u32,
+            items: [$item; MAX_BATCH],
+        }
+
+        impl $name {
+            /// A batch of `items`; `None` if there are more than [`MAX_BATCH`].
+            pub fn new(items: &[$item]) -> Option<Self> {
+                if items.len() > MAX_BATCH {
+                    return None;
+                }
+                let mut b = Self::default();
+                b.items[..items.len()].copy_from_slice(items);
+                b.len = items.len() as u32;
+                Some(b)
+            }
+
+            /// The items (none if what arrived claims more than the capacity).
+            pub fn as_slice(&self) -> &[$item] {
+                self.items.get(..self.len as usize).unwrap_or(&[])
+            }
+        }
+
+        impl Default for $name {
+            fn default() -> Self {
+                Self { len: 0, items: [<$item>::default(); MAX_BATCH] }
+            }
+        }
+
+        impl std::fmt::Debug for $name {
+            fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.debug_list().entries(self.as_slice()).finish()
+            }
+        }
+
+        impl PartialEq for $name {
+            fn eq(&self, other: &Self) -> bool {
+                self.as_slice() == other.as_slice()
+            }
+        }
+    };
+}
+
+batch!(
+    /// The cases of one assignment, run in order.
+    TaskBatch,
+    CaseTask,
+    "tuftsweep::TaskBatch"
+);
+
+batch!(
+    /// The outcomes of one assignment, in its order.
+    OutcomeBatch,
+    CaseOutcome,
+    "tuftsweep::OutcomeBatch"
+);
 
 /// How a case ended on its worker.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -204,10 +275,10 @@ impl CaseOutcome {
 /// What a worker's request says.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RequestKind {
-    /// The worker has started: check my protocol version, give me a case.
+    /// The worker has started: check my protocol version, give me cases.
     Hello,
-    /// Here is the outcome of my last case; give me the next.
-    Outcome,
+    /// Here are the outcomes of my last cases; give me the next.
+    Outcomes,
 }
 
 /// A worker → coordinator request.
@@ -223,26 +294,26 @@ pub struct WorkerRequest {
     pub worker: u32,
     /// The worker's process id (with `worker`, identifies the process).
     pub pid: u32,
-    /// The last case's outcome (for [`RequestKind::Outcome`]).
-    pub outcome: CaseOutcome,
+    /// The last assignment's outcomes (for [`RequestKind::Outcomes`]).
+    pub outcomes: OutcomeBatch,
 }
 
 impl WorkerRequest {
     /// A hello.
     pub fn hello(protocol_version: u32, worker: u32, pid: u32) -> Self {
-        Self { kind: 1, protocol_version, worker, pid, outcome: CaseOutcome::default() }
+        Self { kind: 1, protocol_version, worker, pid, outcomes: OutcomeBatch::default() }
     }
 
-    /// An outcome, which is also a request for the next case.
-    pub fn outcome(protocol_version: u32, worker: u32, pid: u32, outcome: CaseOutcome) -> Self {
-        Self { kind: 2, protocol_version, worker, pid, outcome }
+    /// The outcomes of an assignment, which is also a request for the next.
+    pub fn outcomes(protocol_version: u32, worker: u32, pid: u32, outcomes: OutcomeBatch) -> Self {
+        Self { kind: 2, protocol_version, worker, pid, outcomes }
     }
 
     /// The kind, `None` for an unknown code.
     pub fn kind(&self) -> Option<RequestKind> {
         match self.kind {
             1 => Some(RequestKind::Hello),
-            2 => Some(RequestKind::Outcome),
+            2 => Some(RequestKind::Outcomes),
             _ => None,
         }
     }
@@ -290,10 +361,10 @@ impl std::fmt::Display for RejectReason {
 }
 
 /// What the coordinator answers.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum ResponseKind {
-    /// Run this case.
-    Assign(CaseTask),
+    /// Run these cases.
+    Assign(Box<TaskBatch>),
     /// There is no more work: exit.
     NoMoreWork,
     /// The worker is rejected: exit with an error. The coordinator's protocol version is given.
@@ -316,8 +387,8 @@ pub struct CoordinatorResponse {
     pub reject_reason: u32,
     /// The coordinator's protocol version.
     pub protocol_version: u32,
-    /// The case (for an assignment).
-    pub task: CaseTask,
+    /// The cases (for an assignment).
+    pub tasks: TaskBatch,
 }
 
 impl CoordinatorResponse {
@@ -325,12 +396,12 @@ impl CoordinatorResponse {
     pub fn new(kind: ResponseKind) -> Self {
         let version = super::PROTOCOL_VERSION;
         match kind {
-            ResponseKind::Assign(task) => Self { kind: 1, reject_reason: 0, protocol_version: version, task },
+            ResponseKind::Assign(tasks) => Self { kind: 1, reject_reason: 0, protocol_version: version, tasks: *tasks },
             ResponseKind::NoMoreWork => {
-                Self { kind: 2, reject_reason: 0, protocol_version: version, task: CaseTask::default() }
+                Self { kind: 2, reject_reason: 0, protocol_version: version, tasks: TaskBatch::default() }
             }
             ResponseKind::Rejected { reason, protocol_version } => {
-                Self { kind: 3, reject_reason: reason.code(), protocol_version, task: CaseTask::default() }
+                Self { kind: 3, reject_reason: reason.code(), protocol_version, tasks: TaskBatch::default() }
             }
         }
     }
@@ -338,7 +409,7 @@ impl CoordinatorResponse {
     /// The decoded response, `None` for unknown codes.
     pub fn kind(&self) -> Option<ResponseKind> {
         match self.kind {
-            1 => Some(ResponseKind::Assign(self.task)),
+            1 => Some(ResponseKind::Assign(Box::new(self.tasks))),
             2 => Some(ResponseKind::NoMoreWork),
             3 => Some(ResponseKind::Rejected {
                 reason: RejectReason::from_code(self.reject_reason)?,
@@ -371,16 +442,29 @@ mod tests {
         }
         assert_eq!(reason_from_code(0), None);
         let task = CaseTask { key: 7, point: 1, tuft: 2, layer: 3, attempt: 1, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let batch = TaskBatch::new(&[task, CaseTask { key: 8, ..task }]).expect("two fit");
+        assert_eq!(batch.as_slice().len(), 2);
         for k in [
-            ResponseKind::Assign(task),
+            ResponseKind::Assign(Box::new(batch)),
             ResponseKind::NoMoreWork,
             ResponseKind::Rejected { reason: RejectReason::ProtocolVersion, protocol_version: 9 },
         ] {
-            assert_eq!(CoordinatorResponse::new(k).kind(), Some(k));
+            assert_eq!(CoordinatorResponse::new(k.clone()).kind(), Some(k));
         }
         assert_eq!(CoordinatorResponse { kind: 9, ..Default::default() }.kind(), None);
         assert_eq!(WorkerRequest::hello(1, 2, 3).kind(), Some(RequestKind::Hello));
         assert_eq!(WorkerRequest { kind: 0, ..Default::default() }.kind(), None);
+    }
+
+    #[test]
+    fn a_batch_holds_at_most_its_capacity_and_distrusts_a_length_beyond_it() {
+        let tasks = vec![CaseTask::default(); MAX_BATCH];
+        assert_eq!(TaskBatch::new(&tasks).map(|b| b.as_slice().len()), Some(MAX_BATCH));
+        assert!(TaskBatch::new(&vec![CaseTask::default(); MAX_BATCH + 1]).is_none());
+        let mut b = OutcomeBatch::new(&[CaseOutcome::failed(3, "x")]).expect("one fits");
+        assert_eq!(b.as_slice()[0].key, 3);
+        b.len = MAX_BATCH as u32 + 1;
+        assert!(b.as_slice().is_empty(), "a length beyond the capacity reads as empty");
     }
 
     #[test]
