@@ -3,6 +3,7 @@
 //! The binary is found through `TUFTSWEEP_BIN`, else beside this test executable
 //! (`target/<profile>/tuftsweep`); build it first (`cargo build --workspace`).
 
+mod bench_cli;
 mod case_cli;
 mod common;
 mod lcp_cli;

@@ -94,6 +94,11 @@ enum Command {
         #[arg(long)]
         cases: Option<PathBuf>,
     },
+    /// Benchmarks of the simulation.
+    Bench {
+        #[command(subcommand)]
+        command: BenchCommand,
+    },
     /// Run one case (parameter point, tuft, layer) in-process and print its result.
     Case {
         /// Taker-in speed, rpm (overrides the configuration's machine.taker_in_speed_rpm).
@@ -117,6 +122,32 @@ enum Command {
         /// Write the tuft at each tooth step to this SVG file.
         #[arg(long)]
         snapshot: Option<PathBuf>,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum BenchCommand {
+    /// Work against precision: a seeded sample of carded cases at the reference fidelity and at
+    /// each rung of a ladder of cheaper ones; time and error of W per rung, in --out.
+    WorkPrecision {
+        /// Carded cases in the sample (spread evenly over the paper's 9 points).
+        #[arg(long, default_value_t = 9)]
+        cases: usize,
+        /// The output folder (work_precision.csv, cases.csv, report.md, work_precision.svg).
+        #[arg(long, default_value = "work-precision")]
+        out: PathBuf,
+        /// Threads.
+        #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
+        threads: usize,
+        /// A base configuration (TOML); the defaults otherwise.
+        #[arg(long)]
+        config: Option<PathBuf>,
+        /// Only these rungs, comma-separated (the reference and the default always run).
+        #[arg(long, value_delimiter = ',')]
+        rungs: Option<Vec<String>>,
+        /// The sample's seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
     },
 }
 
@@ -226,6 +257,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Case { speed, gauge, tuft, layer, config, json, snapshot } => {
             let plan = crate::case_cmd::plan(config.as_deref(), speed, gauge, tuft, layer, json, snapshot)?;
             crate::case_cmd::run(&plan)
+        }
+        Command::Bench { command: BenchCommand::WorkPrecision { cases, out, threads, config, rungs, seed } } => {
+            crate::bench_cmd::run(&crate::bench_cmd::Plan { cases, out, threads, config, rungs, seed })
         }
         Command::Lcp { command } => match command {
             LcpCommand::Solve { problem, q, method, tol, json } => {

@@ -3,6 +3,7 @@
 
 use clap::Parser;
 
+mod bench_cmd;
 mod case_cmd;
 mod cli;
 mod dispatch;

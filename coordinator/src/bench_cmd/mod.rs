@@ -1,0 +1,278 @@
+//! `tuftsweep bench work-precision`: a fixed, seeded sample of carded cases across the paper's
+//! points, run at the reference fidelity and at each rung of the ladder (`rungs`), in-process
+//! on threads; per rung the time and the error of W against the reference (`output` writes the
+//! CSV, the report and the plot).
+//!
+//! The error of a rung is paired: the same cases (point, tuft, layer) at both fidelities, so the
+//! error of a point's mean W is the mean of the per-case differences there, and its standard
+//! error is theirs. W of one case is chaotic (a small change moves it by tens of points), so a
+//! point's error is only resolved to about sd / √(cases at the point): the report gives it.
+
+mod output;
+pub mod rungs;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
+use std::time::Instant;
+
+use anyhow::Context;
+use shared::config::CaseConfig;
+use shared::rng::Rng;
+use shared::sim::{below_gauge, run_case};
+use shared::stats::quantile_sorted;
+use shared::sweep::SweepSpec;
+use shared::tuft::Tuft;
+
+use crate::case_cmd::{load_config, make_tuft};
+use crate::run_cmd::bad;
+use rungs::{Rung, DEFAULT, REFERENCE};
+
+/// What `bench work-precision` was asked.
+#[derive(Clone, Debug)]
+pub struct Plan {
+    /// Cases in the sample.
+    pub cases: usize,
+    /// The output folder.
+    pub out: PathBuf,
+    /// Threads.
+    pub threads: usize,
+    /// The base configuration (TOML); the defaults otherwise.
+    pub config: Option<PathBuf>,
+    /// Only these rungs (and the reference and the default).
+    pub rungs: Option<Vec<String>>,
+    /// The sample's seed.
+    pub seed: u64,
+}
+
+/// One sampled case: the point (speed, gauge), the tuft, the layer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Taker-in speed, rpm.
+    pub speed_rpm: f64,
+    /// Gauge, thou.
+    pub gauge_thou: f64,
+    /// Tuft index.
+    pub tuft: u32,
+    /// Layer.
+    pub layer: u32,
+}
+
+/// What one case gave at one rung.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Run {
+    /// W, %.
+    pub w: f64,
+    /// Wall time, s.
+    pub seconds: f64,
+    /// Worst natural-map error of a returned answer.
+    pub worst_error: f64,
+    /// Solves answered by a fall-back.
+    pub fallbacks: u64,
+    /// Solves not converged.
+    pub not_converged: u64,
+}
+
+/// One row of the study.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// The rung's name.
+    pub rung: String,
+    /// What it changes.
+    pub change: String,
+    /// True for the shipped default.
+    pub default: bool,
+    /// Cases.
+    pub cases: usize,
+    /// Median time per case, s.
+    pub median_seconds: f64,
+    /// Total time, s.
+    pub total_seconds: f64,
+    /// Largest |error of a point's mean W|, percentage points.
+    pub point_error_pp: f64,
+    /// The standard error of that point's error, pp (`None` with one case at the point).
+    pub point_error_se_pp: Option<f64>,
+    /// RMS of the per-case errors of W, pp.
+    pub case_rms_error_pp: f64,
+    /// The solver's worst error over the rung's cases.
+    pub solver_worst_error: f64,
+    /// Fall-backs, summed.
+    pub fallbacks: u64,
+    /// Solves not converged, summed.
+    pub not_converged: u64,
+    /// On the Pareto front of (total time, point error).
+    pub pareto: bool,
+}
+
+/// The paper's points (the embedded default sweep's), speed and gauge.
+fn paper_points() -> anyhow::Result<Vec<(f64, f64)>> {
+    let plan = SweepSpec::default_sweep().plan(Some(1), Some(1)).context("planning the default sweep")?;
+    Ok(plan.points.iter().map(|p| (p.speed_rpm, p.gauge_thou)).collect())
+}
+
+/// The configuration of `base` at a point.
+fn at(base: &CaseConfig, speed_rpm: f64, gauge_thou: f64) -> CaseConfig {
+    let mut c = base.clone();
+    (c.machine.taker_in_speed_rpm, c.machine.gauge_thou) = (speed_rpm, gauge_thou);
+    c
+}
+
+/// `n` distinct carded cases, spread evenly over the points (case i at point i mod points), each
+/// a seeded draw of a tuft and a layer above the gauge.
+pub fn sample(base: &CaseConfig, points: &[(f64, f64)], n: usize, seed: u64) -> Vec<Sample> {
+    let mut rng = Rng::new(seed);
+    let mut seen = BTreeSet::new();
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        let (speed_rpm, gauge_thou) = points[i % points.len()];
+        let cfg = at(base, speed_rpm, gauge_thou);
+        let layers: Vec<u32> = (1..=cfg.machine.layers).filter(|&k| !below_gauge(&cfg, k)).collect();
+        let choices = layers.len() * cfg.tuft.tufts as usize;
+        // Distinct cases while the point has any left; then repeats are allowed.
+        for _ in 0..64 {
+            let tuft = rng.below(cfg.tuft.tufts as usize) as u32;
+            let layer = layers[rng.below(layers.len())];
+            let s = Sample { speed_rpm, gauge_thou, tuft, layer };
+            let key = (i % points.len(), tuft, layer);
+            if seen.insert(key) || seen.iter().filter(|k| k.0 == key.0).count() >= choices {
+                out.push(s);
+                break;
+            }
+        }
+    }
+    out
+}
+
+/// Runs every (rung, case) on `threads` threads, the reference's first (the longest); results
+/// per rung, in sample order.
+fn run_all(
+    rungs: &[Rung],
+    base: &CaseConfig,
+    samples: &[Sample],
+    tufts: &BTreeMap<u32, Tuft>,
+    threads: usize,
+) -> Vec<Vec<Run>> {
+    let jobs: Vec<(usize, usize)> = (0..rungs.len()).flat_map(|r| (0..samples.len()).map(move |s| (r, s))).collect();
+    let next = AtomicUsize::new(0);
+    let out = Mutex::new(vec![vec![Run::default(); samples.len()]; rungs.len()]);
+    let done = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
+        for _ in 0..threads.max(1) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&(r, s)) = jobs.get(i) else { break };
+                let c = samples[s];
+                let mut cfg = at(base, c.speed_rpm, c.gauge_thou);
+                (rungs[r].apply)(&mut cfg);
+                let result = run_case(&cfg, &tufts[&c.tuft], c.layer, false);
+                let run = Run {
+                    w: result.w_percent,
+                    seconds: result.seconds,
+                    worst_error: result.solver.worst_error,
+                    fallbacks: result.solver.fallbacks,
+                    not_converged: result.solver.not_converged,
+                };
+                if let Ok(mut o) = out.lock() {
+                    o[r][s] = run;
+                }
+                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                tracing::info!(
+                    done = n,
+                    of = jobs.len(),
+                    rung = rungs[r].name,
+                    speed = c.speed_rpm,
+                    gauge = c.gauge_thou,
+                    tuft = c.tuft,
+                    layer = c.layer,
+                    w = run.w,
+                    seconds = format!("{:.2}", run.seconds),
+                    "case"
+                );
+            });
+        }
+    });
+    out.into_inner().unwrap_or_default()
+}
+
+/// The rows: each rung against the reference (the first rung), with the Pareto front marked.
+pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
+    let reference = &runs[0];
+    let mut rows: Vec<Row> = rungs
+        .iter()
+        .zip(runs)
+        .map(|(rung, rs)| {
+            let diffs: Vec<f64> = rs.iter().zip(reference).map(|(a, b)| a.w - b.w).collect();
+            // Per point: the mean of the per-case differences and its standard error.
+            let mut by_point: Vec<((f64, f64), Vec<f64>)> = Vec::new();
+            for (s, d) in samples.iter().zip(&diffs) {
+                let p = (s.speed_rpm, s.gauge_thou);
+                match by_point.iter_mut().find(|(q, _)| *q == p) {
+                    Some((_, v)) => v.push(*d),
+                    None => by_point.push((p, vec![*d])),
+                }
+            }
+            let (point_error, point_se) = by_point
+                .iter()
+                .map(|(_, v)| {
+                    let s = shared::stats::Summary::of(v);
+                    (s.mean.unwrap_or(0.0).abs(), s.se)
+                })
+                .fold((0.0, None), |acc, x| if x.0 > acc.0 || acc.1.is_none() && x.0 == acc.0 { x } else { acc });
+            let mut seconds: Vec<f64> = rs.iter().map(|r| r.seconds).collect();
+            seconds.sort_by(f64::total_cmp);
+            Row {
+                rung: rung.name.to_owned(),
+                change: rung.change.to_owned(),
+                default: rung.name == DEFAULT,
+                cases: rs.len(),
+                median_seconds: quantile_sorted(&seconds, 0.5).unwrap_or(0.0),
+                total_seconds: seconds.iter().sum(),
+                point_error_pp: point_error,
+                point_error_se_pp: point_se,
+                case_rms_error_pp: (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len().max(1) as f64).sqrt(),
+                solver_worst_error: rs.iter().map(|r| r.worst_error).fold(0.0, f64::max),
+                fallbacks: rs.iter().map(|r| r.fallbacks).sum(),
+                not_converged: rs.iter().map(|r| r.not_converged).sum(),
+                pareto: false,
+            }
+        })
+        .collect();
+    let dominated = |a: &Row, b: &Row| {
+        b.total_seconds <= a.total_seconds
+            && b.point_error_pp <= a.point_error_pp
+            && (b.total_seconds < a.total_seconds || b.point_error_pp < a.point_error_pp)
+    };
+    let front: Vec<bool> = rows.iter().map(|a| !rows.iter().any(|b| dominated(a, b))).collect();
+    for (row, on) in rows.iter_mut().zip(front) {
+        row.pareto = on;
+    }
+    rows
+}
+
+/// `tuftsweep bench work-precision`.
+pub fn run(plan: &Plan) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let base = load_config(plan.config.as_deref())?;
+    let rungs = rungs::select(plan.rungs.as_deref()).map_err(bad)?;
+    if plan.cases == 0 {
+        return Err(bad("--cases: expected at least 1, found 0".to_owned()));
+    }
+    debug_assert_eq!(rungs[0].name, REFERENCE);
+    let points = paper_points()?;
+    let samples = sample(&base, &points, plan.cases, plan.seed);
+    let mut tufts = BTreeMap::new();
+    for s in &samples {
+        if let std::collections::btree_map::Entry::Vacant(e) = tufts.entry(s.tuft) {
+            e.insert(make_tuft(&base, s.tuft)?);
+        }
+    }
+    std::fs::create_dir_all(&plan.out).with_context(|| format!("creating {}", plan.out.display()))?;
+    let runs = run_all(&rungs, &base, &samples, &tufts, plan.threads);
+    let rows = rows(&rungs, &samples, &runs);
+    output::write_all(&plan.out, &rows, &samples, &runs, &rungs, start.elapsed().as_secs_f64())?;
+    let mut stdout = std::io::stdout().lock();
+    write!(stdout, "{}{}", output::table(&rows), output::verdict(&rows))?;
+    Ok(())
+}
