@@ -96,6 +96,14 @@ pub struct Row {
     pub point_error_se_pp: Option<f64>,
     /// RMS of the per-case errors of W, pp.
     pub case_rms_error_pp: f64,
+    /// The mean of every per-case error (all points pooled), pp, and its standard error.
+    pub mean_error_pp: f64,
+    /// The standard error of `mean_error_pp` (`None` with one case).
+    pub mean_error_se_pp: Option<f64>,
+    /// Pearson r between the rung's W and the reference's over the cases (`None` when either is
+    /// constant): near 1, the rung follows the reference case by case; near 0, a case's W is
+    /// decorrelated by the change (chaos), and only means over many cases compare.
+    pub w_correlation: Option<f64>,
     /// The solver's worst error over the rung's cases.
     pub solver_worst_error: f64,
     /// Fall-backs, summed.
@@ -220,6 +228,8 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
                     (s.mean.unwrap_or(0.0).abs(), s.se)
                 })
                 .fold((0.0, None), |acc, x| if x.0 > acc.0 || acc.1.is_none() && x.0 == acc.0 { x } else { acc });
+            let pooled = shared::stats::Summary::of(&diffs);
+            let (w, w_ref): (Vec<f64>, Vec<f64>) = rs.iter().zip(reference).map(|(a, b)| (a.w, b.w)).unzip();
             let mut seconds: Vec<f64> = rs.iter().map(|r| r.seconds).collect();
             seconds.sort_by(f64::total_cmp);
             Row {
@@ -232,6 +242,9 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
                 point_error_pp: point_error,
                 point_error_se_pp: point_se,
                 case_rms_error_pp: (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len().max(1) as f64).sqrt(),
+                mean_error_pp: pooled.mean.unwrap_or(0.0),
+                mean_error_se_pp: pooled.se,
+                w_correlation: shared::stats::pearson(&w, &w_ref).map(|p| p.r),
                 solver_worst_error: rs.iter().map(|r| r.worst_error).fold(0.0, f64::max),
                 fallbacks: rs.iter().map(|r| r.fallbacks).sum(),
                 not_converged: rs.iter().map(|r| r.not_converged).sum(),

@@ -25,12 +25,12 @@ fn opt(v: Option<f64>) -> String {
 pub fn csv(rows: &[Row]) -> String {
     let mut s = String::from(
         "rung,default,cases,median_seconds,total_seconds,point_error_pp,point_error_se_pp,case_rms_error_pp,\
-         solver_worst_error,fallbacks,not_converged,pareto,change\n",
+         mean_error_pp,mean_error_se_pp,w_correlation,solver_worst_error,fallbacks,not_converged,pareto,change\n",
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{},{},{},{:.4},{:.3},{:.4},{},{:.4},{:.3e},{},{},{},\"{}\"",
+            "{},{},{},{:.4},{:.3},{:.4},{},{:.4},{:.4},{},{},{:.3e},{},{},{},\"{}\"",
             r.rung,
             r.default,
             r.cases,
@@ -39,6 +39,9 @@ pub fn csv(rows: &[Row]) -> String {
             r.point_error_pp,
             opt(r.point_error_se_pp),
             r.case_rms_error_pp,
+            r.mean_error_pp,
+            opt(r.mean_error_se_pp),
+            opt(r.w_correlation),
             r.solver_worst_error,
             r.fallbacks,
             r.not_converged,
@@ -77,21 +80,24 @@ fn cases_csv(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> String {
 /// The table printed on stdout and put in the report.
 pub fn table(rows: &[Row]) -> String {
     let mut s = String::from(
-        "| rung | default | median s | total s | point error pp (± SE) | case RMS pp | worst solver error | fall-backs | not conv. | front |\n\
-         |---|---|---|---|---|---|---|---|---|---|\n",
+        "| rung | default | median s | total s | point error pp (± SE) | case RMS pp | mean error pp (± SE) | r with ref. | worst solver error | fall-backs | not conv. | front |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let se = r.point_error_se_pp.map_or_else(String::new, |x| format!(" ± {x:.2}"));
+        let pm = |x: Option<f64>| x.map_or_else(String::new, |x| format!(" ± {x:.2}"));
         let _ = writeln!(
             s,
-            "| {} | {} | {:.2} | {:.1} | {:.2}{} | {:.2} | {:.1e} | {} | {} | {} |",
+            "| {} | {} | {:.2} | {:.1} | {:.2}{} | {:.2} | {:+.2}{} | {} | {:.1e} | {} | {} | {} |",
             r.rung,
             if r.default { "yes" } else { "" },
             r.median_seconds,
             r.total_seconds,
             r.point_error_pp,
-            se,
+            pm(r.point_error_se_pp),
             r.case_rms_error_pp,
+            r.mean_error_pp,
+            pm(r.mean_error_se_pp),
+            r.w_correlation.map_or_else(String::new, |x| format!("{x:.2}")),
             r.solver_worst_error,
             r.fallbacks,
             r.not_converged,

@@ -119,3 +119,81 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
     let broken = s.invariants.violations(0.02);
     assert!(broken.is_empty(), "{broken:?}");
 }
+
+/// A whole case (200-fibre tuft, layer `layer`) at a hard setting: it must be carded, with no
+/// NaN, every solve converged and every invariant held. Returns W.
+fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> f64 {
+    let props = crate::model::FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
+    let touching = cfg.fidelity.touching_tolerance * props.diameter;
+    let tuft = crate::tuft::generate(&cfg.tuft, 0, props.radius(), touching).expect("the tuft is made");
+    let r = super::run_case(cfg, &tuft, layer, false);
+    let (v, i) = (&r.solver, &r.invariants);
+    println!(
+        "{name}: W {:.1} %, {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
+         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}",
+        r.w_percent,
+        r.tooth_columns,
+        r.substeps,
+        r.seconds,
+        v.solves,
+        v.largest_lcp,
+        v.fallbacks,
+        v.not_converged,
+        v.worst_error,
+        i.penetration,
+        i.joint_separation,
+        i.cone_excess
+    );
+    assert!(r.carded && r.fibres_carded > 0, "{name}: nothing was carded");
+    assert!(!i.non_finite && r.w_percent.is_finite(), "{name}: {i:?}");
+    assert_eq!(v.not_converged, 0, "{name}: {v:?}");
+    let broken = i.violations(cfg.machine.tip_radius_mm);
+    assert!(broken.is_empty(), "{name}: {broken:?}");
+    r.w_percent
+}
+
+/// A dense tuft: the default 200 fibres in a box of 4.3 × 0.3 × 0.3 mm, a volume fraction
+/// above 15 % (the default box's is 3.3 %), carded at 700 rpm, 8 thou.
+#[test]
+fn a_dense_tuft() {
+    let mut cfg = crate::config::CaseConfig::default();
+    cfg.tuft.box_mm = [4.3, 0.3, 0.3];
+    let props = crate::model::FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
+    let t = &cfg.tuft;
+    let fibre_volume =
+        f64::from(t.fibres * t.segments) * t.segment_length_mm * 0.25 * std::f64::consts::PI * props.diameter.powi(2);
+    let fraction = fibre_volume / (t.box_mm[0] * t.box_mm[1] * t.box_mm[2]);
+    assert!(fraction >= 0.15, "volume fraction {fraction:.3}");
+    println!("dense tuft: volume fraction {fraction:.3}");
+    whole_case("dense tuft", &cfg, 50);
+}
+
+/// The fastest taker-in, 1200 rpm, at the smallest gauge, 8 thou: the teeth move 1.7 times as
+/// fast as at 700 rpm and the feed advance between columns is 1.7 times shorter.
+#[test]
+fn the_fastest_taker_in_at_the_smallest_gauge() {
+    let mut cfg = crate::config::CaseConfig::default();
+    (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (1200.0, 8.0);
+    whole_case("1200 rpm, 8 thou", &cfg, 50);
+}
+
+/// Fibres with their physical axial inertia (I∥/I⊥ ≈ 2e-4, MODEL.md §10, where MuJoCo blew up
+/// within 15 steps): the spin about a segment's own axis is not a degree of freedom (a capsule
+/// does not change with it), so the tiny I∥ never enters. Friction at a capsule's surface
+/// pushes off its axis, which is what would spin it; a collision at μ = 1 must leave every
+/// segment's angular velocity perpendicular to its axis, and the scene finite and sound.
+#[test]
+fn physical_axial_inertia_cannot_spin_a_segment_up() {
+    let (_, _, props) = params();
+    let ratio = props.inertia_axial / props.inertia_perp;
+    assert!(ratio < 1e-3, "the physical ratio I∥/I⊥ = {ratio:.1e}");
+    let s = run_and_check("axial inertia, mu 1", thrown_across(1.0), 40);
+    let mut turning = 0.0_f64;
+    for g in s.fibres.iter().flatten() {
+        let spin = g.w.dot(&g.axis);
+        assert!(spin.abs() <= 1e-9 * (1.0 + g.w.norm()), "axial spin {spin:e} of ω = {}", g.w);
+        turning = turning.max(g.w.norm());
+    }
+    assert!(turning > 0.0, "the collision turned no segment");
+    println!("axial inertia: I∥/I⊥ = {ratio:.1e}; largest |ω| {turning:.3e} rad/ms, axial spin 0 to 1e-9");
+}
