@@ -19,7 +19,7 @@ pub(super) const HEADER: [&str; 21] = [
     "fallbacks",
     "not_converged",
     "worst_error",
-    "penetration_mm",
+    "penetration_df",
     "seconds",
     "worker",
     "attempts",

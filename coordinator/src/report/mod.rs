@@ -103,7 +103,7 @@ pub struct CaseRow {
     pub not_converged: u64,
     /// Worst natural-map error of a returned LCP answer.
     pub worst_error: f64,
-    /// Worst penetration, mm.
+    /// Deepest contact overlap, as a fraction of the fibre diameter.
     pub penetration: f64,
 }
 

@@ -166,7 +166,12 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
         e(hi)
     );
     let [_, _, pen95, pen_max] = spread(done.iter().map(|c| c.penetration).collect());
-    let _ = writeln!(out, "Worst penetration per case (mm): p95 {}, max {}.", e(pen95), e(pen_max));
+    let _ = writeln!(
+        out,
+        "Deepest overlap per case (fraction of the fibre diameter d_f): p95 {}, max {}.",
+        e(pen95),
+        e(pen_max)
+    );
     let solves: u64 = run.cases.iter().map(|c| c.solves).sum();
     let fallbacks: u64 = run.cases.iter().map(|c| c.fallbacks).sum();
     let not_converged: u64 = run.cases.iter().map(|c| c.not_converged).sum();
