@@ -126,6 +126,22 @@ fn below_gauge_cases_on_two_workers_complete_each_exactly_once() {
     }
 }
 
+/// A sink that SIGKILLs worker 0 of `run` when the `n`-th case is recorded.
+fn kill_worker_0_at(run: &str, n: usize) -> Record {
+    let run = run.to_owned();
+    Record {
+        on_nth: Some((
+            n,
+            Box::new(move || {
+                let pid = worker_pid(&run, 0).expect("worker 0 runs");
+                let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
+                assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
+            }),
+        )),
+        ..Record::default()
+    }
+}
+
 #[test]
 fn a_sigkilled_worker_holding_a_batch_loses_none_of_it() {
     let dir = tempfile::tempdir().expect("tempdir");
@@ -135,18 +151,7 @@ fn a_sigkilled_worker_holding_a_batch_loses_none_of_it() {
     // it holds a batch.
     opts.max_batch = 5;
     opts.worker_args = vec!["--test-delay-ms".into(), "20".into()];
-    let run = opts.run_id.clone();
-    let mut rec = Record {
-        on_nth: Some((
-            5,
-            Box::new(move || {
-                let pid = worker_pid(&run, 0).expect("worker 0 runs");
-                let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
-                assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
-            }),
-        )),
-        ..Record::default()
-    };
+    let mut rec = kill_worker_0_at(&opts.run_id, 5);
     let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
     assert_eq!(end, DispatchEnd::Completed);
     assert_all_once(&rec, &tasks);
@@ -160,18 +165,7 @@ fn a_sigkilled_worker_loses_no_case_and_is_replaced() {
     let mut opts = options("kill", 2, config_file(dir.path()));
     // 40 cases of ≥ 20 ms on 2 workers: ~0.4 s, so the kill lands mid-sweep.
     opts.worker_args = vec!["--test-delay-ms".into(), "20".into()];
-    let run = opts.run_id.clone();
-    let mut rec = Record {
-        on_nth: Some((
-            4,
-            Box::new(move || {
-                let pid = worker_pid(&run, 0).expect("worker 0 runs");
-                let status = std::process::Command::new("kill").args(["-KILL", &pid.to_string()]).status();
-                assert!(status.map(|s| s.success()).unwrap_or(false), "kill -KILL {pid}");
-            }),
-        )),
-        ..Record::default()
-    };
+    let mut rec = kill_worker_0_at(&opts.run_id, 4);
     let end = dispatch(tasks.clone(), &opts, &mut rec).expect("dispatch");
     assert_eq!(end, DispatchEnd::Completed);
     assert_all_once(&rec, &tasks);
