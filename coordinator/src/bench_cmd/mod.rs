@@ -127,8 +127,10 @@ fn at(base: &CaseConfig, speed_rpm: f64, gauge_thou: f64) -> CaseConfig {
     c
 }
 
-/// `n` distinct carded cases, spread evenly over the points (case i at point i mod points), each
-/// a seeded draw of a tuft and a layer above the gauge.
+/// `n` carded cases, spread evenly over the points (case i at point i mod points), each a seeded
+/// draw of a tuft and a layer above the gauge, distinct while the point has cases left (a draw
+/// that keeps meeting taken cases is kept after 64 tries). A point with no layer above the gauge
+/// gives none.
 pub fn sample(base: &CaseConfig, points: &[(f64, f64)], n: usize, seed: u64) -> Vec<Sample> {
     let mut rng = Rng::new(seed);
     let mut seen = BTreeSet::new();
@@ -137,18 +139,20 @@ pub fn sample(base: &CaseConfig, points: &[(f64, f64)], n: usize, seed: u64) -> 
         let (speed_rpm, gauge_thou) = points[i % points.len()];
         let cfg = at(base, speed_rpm, gauge_thou);
         let layers: Vec<u32> = (1..=cfg.machine.layers).filter(|&k| !below_gauge(&cfg, k)).collect();
+        if layers.is_empty() || cfg.tuft.tufts == 0 {
+            continue;
+        }
         let choices = layers.len() * cfg.tuft.tufts as usize;
-        // Distinct cases while the point has any left; then repeats are allowed.
+        let mut draw = Sample { speed_rpm, gauge_thou, tuft: 0, layer: 0 };
         for _ in 0..64 {
-            let tuft = rng.below(cfg.tuft.tufts as usize) as u32;
-            let layer = layers[rng.below(layers.len())];
-            let s = Sample { speed_rpm, gauge_thou, tuft, layer };
-            let key = (i % points.len(), tuft, layer);
+            draw.tuft = rng.below(cfg.tuft.tufts as usize) as u32;
+            draw.layer = layers[rng.below(layers.len())];
+            let key = (i % points.len(), draw.tuft, draw.layer);
             if seen.insert(key) || seen.iter().filter(|k| k.0 == key.0).count() >= choices {
-                out.push(s);
                 break;
             }
         }
+        out.push(draw);
     }
     out
 }
@@ -275,6 +279,9 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     debug_assert_eq!(rungs[0].name, REFERENCE);
     let points = paper_points()?;
     let samples = sample(&base, &points, plan.cases, plan.seed);
+    if samples.is_empty() {
+        return Err(bad("the configuration has no layer above the gauge at any of the paper's points".to_owned()));
+    }
     let mut tufts = BTreeMap::new();
     for s in &samples {
         if let std::collections::btree_map::Entry::Vacant(e) = tufts.entry(s.tuft) {
@@ -288,4 +295,27 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let mut stdout = std::io::stdout().lock();
     write!(stdout, "{}{}", output::table(&rows), output::verdict(&rows))?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sample_is_seeded_distinct_carded_and_spread_over_the_points() {
+        let base = CaseConfig::default();
+        let points = paper_points().expect("the default sweep plans");
+        assert_eq!(points.len(), 9);
+        let a = sample(&base, &points, 36, 1);
+        assert_eq!(a, sample(&base, &points, 36, 1), "same seed, same sample");
+        assert_ne!(a, sample(&base, &points, 36, 2));
+        assert_eq!(a.len(), 36);
+        for (i, s) in a.iter().enumerate() {
+            assert_eq!((s.speed_rpm, s.gauge_thou), points[i % 9]);
+            assert!(!below_gauge(&at(&base, s.speed_rpm, s.gauge_thou), s.layer), "{s:?} is below the gauge");
+        }
+        let keys: BTreeSet<(u64, u64, u32, u32)> =
+            a.iter().map(|s| (s.speed_rpm.to_bits(), s.gauge_thou.to_bits(), s.tuft, s.layer)).collect();
+        assert_eq!(keys.len(), 36, "distinct");
+    }
 }

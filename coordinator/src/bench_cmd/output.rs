@@ -108,7 +108,7 @@ pub fn table(rows: &[Row]) -> String {
 }
 
 /// The verdict on the default: its point error, whether that is within 1 pp, and the cheapest
-/// rung within 1 pp.
+/// rung other than the reference within 1 pp (or that there is none).
 pub fn verdict(rows: &[Row]) -> String {
     let mut s = String::new();
     if let Some(d) = rows.iter().find(|r| r.default) {
@@ -131,14 +131,23 @@ pub fn verdict(rows: &[Row]) -> String {
             }
         }
     }
-    let cheapest =
-        rows.iter().filter(|r| r.point_error_pp < WITHIN_PP).min_by(|a, b| a.total_seconds.total_cmp(&b.total_seconds));
-    if let Some(c) = cheapest {
-        let _ = writeln!(
-            s,
-            "\nThe cheapest rung within {WITHIN_PP} pp on this sample: `{}` ({:.1} s).",
-            c.rung, c.total_seconds
-        );
+    // The reference (the first row) is within 0 of itself: the question is which other rung is.
+    let cheapest = rows
+        .iter()
+        .skip(1)
+        .filter(|r| r.point_error_pp < WITHIN_PP)
+        .min_by(|a, b| a.total_seconds.total_cmp(&b.total_seconds));
+    match cheapest {
+        Some(c) => {
+            let _ = writeln!(
+                s,
+                "\nThe cheapest rung within {WITHIN_PP} pp on this sample: `{}` ({:.1} s).",
+                c.rung, c.total_seconds
+            );
+        }
+        None => {
+            let _ = writeln!(s, "\nNo rung but the reference is within {WITHIN_PP} pp at every point on this sample.");
+        }
     }
     s
 }
