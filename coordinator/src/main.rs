@@ -8,6 +8,7 @@ mod case_cmd;
 mod cli;
 mod dispatch;
 mod lcp_cmd;
+mod parallel;
 mod report;
 mod run_cmd;
 mod snapshot;

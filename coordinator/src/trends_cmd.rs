@@ -7,8 +7,6 @@
 
 use std::io::Write;
 use std::path::Path;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 use shared::config::CaseConfig;
 use shared::sim::{run_case, CaseResult};
@@ -53,23 +51,12 @@ pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize)
     let jobs: Vec<(usize, usize, u32)> = (0..POINTS.len())
         .flat_map(|p| (0..tufts.len()).flat_map(move |t| (1..=layers).map(move |k| (p, t, k))))
         .collect();
-    let next = AtomicUsize::new(0);
-    let out: Mutex<Vec<Option<Case>>> = Mutex::new(vec![None; jobs.len()]);
-    std::thread::scope(|s| {
-        for _ in 0..threads.max(1) {
-            s.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&(p, t, k)) = jobs.get(i) else { break };
-                let mut cfg = base.clone();
-                (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = POINTS[p];
-                let r = run_case(&cfg, &tufts[t], k, false);
-                if let Ok(mut o) = out.lock() {
-                    o[i] = Some((p, t, k, r));
-                }
-            });
-        }
-    });
-    out.into_inner().unwrap_or_default().into_iter().flatten().collect()
+    crate::parallel::map(jobs.len(), threads, |i| {
+        let (p, t, k) = jobs[i];
+        let mut cfg = base.clone();
+        (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = POINTS[p];
+        (p, t, k, run_case(&cfg, &tufts[t], k, false))
+    })
 }
 
 fn summarise(results: &[Case]) -> Vec<PointMean> {

@@ -15,7 +15,6 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::Write;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::Context;
@@ -167,45 +166,37 @@ fn run_all(
     threads: usize,
 ) -> Vec<Vec<Run>> {
     let jobs: Vec<(usize, usize)> = (0..rungs.len()).flat_map(|r| (0..samples.len()).map(move |s| (r, s))).collect();
-    let next = AtomicUsize::new(0);
-    let out = Mutex::new(vec![vec![Run::default(); samples.len()]; rungs.len()]);
     let done = AtomicUsize::new(0);
-    std::thread::scope(|scope| {
-        for _ in 0..threads.max(1) {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, Ordering::Relaxed);
-                let Some(&(r, s)) = jobs.get(i) else { break };
-                let c = samples[s];
-                let mut cfg = at(base, c.speed_rpm, c.gauge_thou);
-                (rungs[r].apply)(&mut cfg);
-                let result = run_case(&cfg, &tufts[&c.tuft], c.layer, false);
-                let run = Run {
-                    w: result.w_percent,
-                    seconds: result.seconds,
-                    worst_error: result.solver.worst_error,
-                    fallbacks: result.solver.fallbacks,
-                    not_converged: result.solver.not_converged,
-                };
-                if let Ok(mut o) = out.lock() {
-                    o[r][s] = run;
-                }
-                let n = done.fetch_add(1, Ordering::Relaxed) + 1;
-                tracing::info!(
-                    done = n,
-                    of = jobs.len(),
-                    rung = rungs[r].name,
-                    speed = c.speed_rpm,
-                    gauge = c.gauge_thou,
-                    tuft = c.tuft,
-                    layer = c.layer,
-                    w = run.w,
-                    seconds = format!("{:.2}", run.seconds),
-                    "case"
-                );
-            });
-        }
+    let runs = crate::parallel::map(jobs.len(), threads, |i| {
+        let (r, s) = jobs[i];
+        let c = samples[s];
+        let mut cfg = at(base, c.speed_rpm, c.gauge_thou);
+        (rungs[r].apply)(&mut cfg);
+        let result = run_case(&cfg, &tufts[&c.tuft], c.layer, false);
+        let run = Run {
+            w: result.w_percent,
+            seconds: result.seconds,
+            worst_error: result.solver.worst_error,
+            fallbacks: result.solver.fallbacks,
+            not_converged: result.solver.not_converged,
+        };
+        let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+        tracing::info!(
+            done = n,
+            of = jobs.len(),
+            rung = rungs[r].name,
+            speed = c.speed_rpm,
+            gauge = c.gauge_thou,
+            tuft = c.tuft,
+            layer = c.layer,
+            w = run.w,
+            seconds = format!("{:.2}", run.seconds),
+            "case"
+        );
+        run
     });
-    out.into_inner().unwrap_or_default()
+    // Jobs are rung-major: one chunk of samples per rung.
+    runs.chunks(samples.len().max(1)).map(<[Run]>::to_vec).collect()
 }
 
 /// The rows: each rung against the reference (the first rung), with the Pareto front marked.
@@ -231,7 +222,8 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
                     let s = shared::stats::Summary::of(v);
                     (s.mean.unwrap_or(0.0).abs(), s.se)
                 })
-                .fold((0.0, None), |acc, x| if x.0 > acc.0 || acc.1.is_none() && x.0 == acc.0 { x } else { acc });
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .unwrap_or((0.0, None));
             let pooled = shared::stats::Summary::of(&diffs);
             let (w, w_ref): (Vec<f64>, Vec<f64>) = rs.iter().zip(reference).map(|(a, b)| (a.w, b.w)).unzip();
             let mut seconds: Vec<f64> = rs.iter().map(|r| r.seconds).collect();
