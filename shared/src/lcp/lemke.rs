@@ -93,13 +93,17 @@ pub fn solve_with(m: &Matrix, q: &[Real], p: &LemkeParams, ws: &mut Workspace) -
     if n > p.max_n {
         return (Termination::Inapplicable, 0);
     }
-    // Ties: ratios within tie_tol · max(|θ|, 1). The absolute floor of 1 is deliberate: on
-    // degenerate problems rounding separates ratios that are equal in exact arithmetic by far more
-    // than tie_tol·|θ|, and without the floor the lexicographic rule is not applied and Lemke
-    // cycles (measured: lcp_tobenna hit the pivot limit with a floor of 1e-12·‖q‖∞). The price is
-    // that a row whose ratio exceeds the minimum by up to 1e-9 may be chosen; the policy's Newton
-    // polish and the recomputed error absorb it.
-    let floor = 1.0;
+    // Ties: ratios within tie_tol · max(|θ|, ‖q‖∞). The floor is deliberate: on degenerate
+    // problems rounding separates ratios that are equal in exact arithmetic by far more than
+    // tie_tol·|θ|, and without the floor the lexicographic rule is not applied and Lemke cycles
+    // (measured: lcp_tobenna hit the pivot limit with a floor of 1e-12·‖q‖∞). The price is that a
+    // row whose ratio exceeds the minimum by up to tie_tol·‖q‖∞ may be chosen; the policy's
+    // Newton polish and the recomputed error absorb it. The floor is ‖q‖∞, not 1, because
+    // LCP(M, αq) is solved by α z: with an absolute floor, a problem at the scale of 1e-10 (a
+    // contact block of a slow scene) made every ratio a tie and Lemke's answer wrong by the
+    // floor, and PGS, solving such blocks, stalled at errors of 1e-7 (BENCHMARKS.md, "Lemke's tie
+    // floor").
+    let floor = q.iter().fold(0.0 as Real, |a, v| a.max(v.abs()));
     // Tableau rows: [B⁻¹ (n entries) | b̄], row major, width n + 1.
     let width = n + 1;
     let Workspace { t, basis, col, ties, z } = ws;

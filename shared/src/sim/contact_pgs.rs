@@ -243,4 +243,30 @@ mod tests {
             assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
         }
     }
+
+    /// LCP(M, αq) is solved by α z: a scene whose velocities and gaps are 1e-10 of the
+    /// test scene's is solved to the same relative accuracy (with Lemke's tie floor absolute, as
+    /// it was, every ratio of a block is a tie here, and PGS ended at z = 0 with an error of
+    /// 2e-10, 1e12 times the tolerance).
+    #[test]
+    fn a_scene_1e10_times_smaller_is_solved_as_accurately() {
+        let set = [0, 1, 2, 3, 4];
+        let offsets = [-0.5, 0.2, -0.3, 0.4, -0.1];
+        let big = test_scene([0.5, -0.5, 1.0]);
+        let terms = FibreTerms { dynamics: &big.dynamics, dynamic: &big.dynamic };
+        let reference = solve(&big.contacts, &set, &terms, &offsets, &[], 1e-12, 10_000);
+        assert!(reference.error <= 1e-12, "{reference:?}");
+        let a = 1e-10;
+        let mut small = big.dynamics.clone();
+        small.iter_mut().for_each(|d| d.v_free *= a);
+        let terms = FibreTerms { dynamics: &small, dynamic: &big.dynamic };
+        let offsets_small = offsets.map(|o| o * a);
+        // The error's scale is max(‖q‖, 1) = 1 here, so 1e-22 is 1e-12 of this problem's size.
+        let out = solve(&big.contacts, &set, &terms, &offsets_small, &[], 1e-22, 10_000);
+        assert!(out.error <= 1e-22, "{out:?}");
+        let zmax = reference.z.iter().copied().fold(0.0, f64::max);
+        for (s, r) in out.z.iter().zip(&reference.z) {
+            assert!((s / a - r).abs() <= 1e-9 * zmax, "{} vs {r}", s / a);
+        }
+    }
 }
