@@ -42,7 +42,7 @@ fn the_study_writes_its_rows_with_the_reference_exact_and_one_default() {
     let dir = temp_dir("bench-wp");
     let rows = bench(&dir, "out", "2");
     let names: Vec<&str> = rows.iter().map(|r| r["rung"].as_str()).collect();
-    assert_eq!(names, vec!["reference", "default", "substeps-half"]);
+    assert_eq!(names, vec!["reference", "default", "control", "substeps-half"]);
     for col in
         ["median_seconds", "total_seconds", "point_error_pp", "case_rms_error_pp", "solver_worst_error", "fallbacks"]
     {
@@ -62,10 +62,11 @@ fn the_study_writes_its_rows_with_the_reference_exact_and_one_default() {
     }
     let md = std::fs::read_to_string(dir.join("out/report.md")).expect("report.md");
     assert!(md.contains("| substeps-half |") && md.contains("largest error of a point's mean W"), "{md}");
+    assert!(md.contains("Chaos floor: the control moves a case's W"), "{md}");
     let svg = std::fs::read_to_string(dir.join("out/work_precision.svg")).expect("the plot");
     assert!(svg.starts_with("<svg") && svg.contains("substeps-half"));
     let cases = std::fs::read_to_string(dir.join("out/cases.csv")).expect("cases.csv");
-    assert_eq!(cases.lines().count(), 1 + 3 * 2, "every case at every rung");
+    assert_eq!(cases.lines().count(), 1 + 4 * 2, "every case at every rung");
 }
 
 #[test]

@@ -285,7 +285,8 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let rows = rows(&rungs, &samples, &runs);
     output::write_all(&plan.out, &rows, &samples, &runs, &rungs, start.elapsed().as_secs_f64())?;
     let mut stdout = std::io::stdout().lock();
-    write!(stdout, "{}{}", output::table(&rows), output::verdict(&rows))?;
+    let floor = output::chaos_floor(&rungs, &runs).unwrap_or_default();
+    write!(stdout, "{}{}{floor}", output::table(&rows), output::verdict(&rows))?;
     Ok(())
 }
 

@@ -9,7 +9,7 @@ use std::path::Path;
 use anyhow::Context;
 use plotters::prelude::*;
 
-use super::rungs::Rung;
+use super::rungs::{self, Rung};
 use super::{Row, Run, Sample};
 
 /// A point's error may be called within 1 pp of the reference when it is below this.
@@ -152,6 +152,32 @@ pub fn verdict(rows: &[Row]) -> String {
     s
 }
 
+/// The chaos floor: how far the control (the default at a 10 % tighter tolerance, which a
+/// converged answer cannot feel) moves each case's W from the default's. Any rung whose case
+/// RMS against the reference is near this says nothing about its fidelity case by case: only
+/// the means over many cases carry information.
+pub fn chaos_floor(rungs: &[Rung], runs: &[Vec<Run>]) -> Option<String> {
+    let at = |name: &str| rungs.iter().position(|r| r.name == name).map(|i| &runs[i]);
+    let (d, c) = (at(rungs::DEFAULT)?, at(rungs::CONTROL)?);
+    if d.is_empty() {
+        return None;
+    }
+    let diffs: Vec<f64> = c.iter().zip(d).map(|(a, b)| a.w - b.w).collect();
+    let rms = (diffs.iter().map(|x| x * x).sum::<f64>() / diffs.len() as f64).sqrt();
+    let same = diffs.iter().filter(|x| **x == 0.0).count();
+    let (wc, wd): (Vec<f64>, Vec<f64>) = c.iter().zip(d).map(|(a, b)| (a.w, b.w)).unzip();
+    let r = shared::stats::pearson(&wc, &wd).map_or_else(|| "undefined".to_owned(), |p| format!("{:.2}", p.r));
+    let mean = shared::stats::Summary::of(&diffs);
+    Some(format!(
+        "
+Chaos floor: the control moves a case's W from the default's by **{rms:.2} pp RMS** (same W in {same} of          {} cases, r = {r}, mean {:+.2} ± {} pp). A case RMS near this is the trajectory's chaos, not the          rung's fidelity.
+",
+        diffs.len(),
+        mean.mean.unwrap_or(0.0),
+        mean.se.map_or_else(|| "—".to_owned(), |x| format!("{x:.2}"))
+    ))
+}
+
 /// `work_precision.svg`: total time against the point error, log–log, the front joined.
 pub fn plot(rows: &[Row]) -> anyhow::Result<String> {
     let mut svg = String::new();
@@ -230,6 +256,7 @@ pub fn write_all(
     md.push_str(&table(rows));
     md.push('\n');
     md.push_str(&verdict(rows));
+    md.push_str(&chaos_floor(rungs, runs).unwrap_or_default());
     md.push_str("\n## Rungs\n\n");
     for r in rungs {
         let _ = writeln!(md, "- `{}`: {}", r.name, r.change);

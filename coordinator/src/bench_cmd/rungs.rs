@@ -18,6 +18,10 @@ pub struct Rung {
 pub const REFERENCE: &str = "reference";
 /// The shipped default's name.
 pub const DEFAULT: &str = "default";
+/// The control: the default with its tolerance 10 % tighter. A converged answer cannot feel
+/// that, so its errors against the default are the chaos of a case's trajectory alone: any
+/// rung's case RMS at or below the control's says nothing about that rung's fidelity.
+pub const CONTROL: &str = "control";
 
 /// The tightest solver tolerance of the reference. Not the 1e-10 the issue names: on a
 /// 200-fibre scene the matrix-free PGS stalls above 1e-8 and every step falls back to the
@@ -41,12 +45,13 @@ fn reference(c: &mut CaseConfig) {
 /// The ladder, reference first, then the default.
 pub fn ladder() -> Vec<Rung> {
     vec![
-        Rung {
-            name: REFERENCE,
-            change: "tolerance 1e-10, 4x sub-steps, 8 directions, no reductions",
-            apply: reference,
-        },
+        Rung { name: REFERENCE, change: "tolerance 1e-7, 2x sub-steps, 8 directions, no reductions", apply: reference },
         Rung { name: DEFAULT, change: "the shipped configuration", apply: |_| {} },
+        Rung {
+            name: CONTROL,
+            change: "solver.tolerance x 0.9: a change no converged answer can feel (the chaos floor)",
+            apply: |c| c.solver.tolerance *= 0.9,
+        },
         Rung { name: "tolerance-1e-4", change: "solver.tolerance 1e-4", apply: |c| c.solver.tolerance = 1e-4 },
         Rung { name: "tolerance-1e-6", change: "solver.tolerance 1e-6", apply: |c| c.solver.tolerance = 1e-6 },
         Rung { name: "substeps-half", change: "fidelity.substeps / 2", apply: |c| c.fidelity.substeps /= 2 },
@@ -89,7 +94,7 @@ pub fn ladder() -> Vec<Rung> {
     ]
 }
 
-/// The rungs named in `names` (the reference and the default always), in ladder order; an
+/// The rungs named in `names` (the reference, the default and the control always), in ladder order; an
 /// unknown name is an error that lists the known ones.
 pub fn select(names: Option<&[String]>) -> Result<Vec<Rung>, String> {
     let all = ladder();
@@ -100,7 +105,7 @@ pub fn select(names: Option<&[String]>) -> Result<Vec<Rung>, String> {
     }
     Ok(all
         .into_iter()
-        .filter(|r| [REFERENCE, DEFAULT].contains(&r.name) || names.iter().any(|n| n == r.name))
+        .filter(|r| [REFERENCE, DEFAULT, CONTROL].contains(&r.name) || names.iter().any(|n| n == r.name))
         .collect())
 }
 
@@ -122,10 +127,10 @@ mod tests {
     }
 
     #[test]
-    fn a_selection_keeps_the_reference_and_the_default_and_refuses_unknown_names() {
+    fn a_selection_keeps_the_reference_the_default_and_the_control_and_refuses_unknown_names() {
         let picked = select(Some(&["substeps-half".to_owned()])).expect("known");
         let names: Vec<&str> = picked.iter().map(|r| r.name).collect();
-        assert_eq!(names, vec![REFERENCE, DEFAULT, "substeps-half"]);
+        assert_eq!(names, vec![REFERENCE, DEFAULT, CONTROL, "substeps-half"]);
         let err = select(Some(&["fast".to_owned()])).err().expect("unknown");
         assert!(err.contains("\"fast\"") && err.contains("tolerance-1e-4"), "{err}");
     }
