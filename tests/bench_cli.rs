@@ -62,7 +62,7 @@ fn the_study_writes_its_rows_with_the_reference_exact_and_one_default() {
     }
     let md = std::fs::read_to_string(dir.join("out/report.md")).expect("report.md");
     assert!(md.contains("| substeps-half |") && md.contains("largest error of a point's mean W"), "{md}");
-    assert!(md.contains("Chaos floor: the control moves a case's W"), "{md}");
+    assert!(md.contains("Chaos floor: the control moves a case's W") && md.contains("of 2 cases, r = "), "{md}");
     let svg = std::fs::read_to_string(dir.join("out/work_precision.svg")).expect("the plot");
     assert!(svg.starts_with("<svg") && svg.contains("substeps-half"));
     let cases = std::fs::read_to_string(dir.join("out/cases.csv")).expect("cases.csv");

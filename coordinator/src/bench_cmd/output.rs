@@ -169,9 +169,9 @@ pub fn chaos_floor(rungs: &[Rung], runs: &[Vec<Run>]) -> Option<String> {
     let r = shared::stats::pearson(&wc, &wd).map_or_else(|| "undefined".to_owned(), |p| format!("{:.2}", p.r));
     let mean = shared::stats::Summary::of(&diffs);
     Some(format!(
-        "
-Chaos floor: the control moves a case's W from the default's by **{rms:.2} pp RMS** (same W in {same} of          {} cases, r = {r}, mean {:+.2} ± {} pp). A case RMS near this is the trajectory's chaos, not the          rung's fidelity.
-",
+        "\nChaos floor: the control moves a case's W from the default's by **{rms:.2} pp RMS** (same W in \
+         {same} of {} cases, r = {r}, mean {:+.2} ± {} pp). A case RMS near this is the trajectory's chaos, \
+         not the rung's fidelity.\n",
         diffs.len(),
         mean.mean.unwrap_or(0.0),
         mean.se.map_or_else(|| "—".to_owned(), |x| format!("{x:.2}"))

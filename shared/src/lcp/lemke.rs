@@ -100,9 +100,8 @@ pub fn solve_with(m: &Matrix, q: &[Real], p: &LemkeParams, ws: &mut Workspace) -
     // row whose ratio exceeds the minimum by up to tie_tol·‖q‖∞ may be chosen; the policy's
     // Newton polish and the recomputed error absorb it. The floor is ‖q‖∞, not 1, because
     // LCP(M, αq) is solved by α z: with an absolute floor, a problem at the scale of 1e-10 (a
-    // contact block of a slow scene) made every ratio a tie and Lemke's answer wrong by the
-    // floor, and PGS, solving such blocks, stalled at errors of 1e-7 (BENCHMARKS.md, "Lemke's tie
-    // floor").
+    // contact block of a slow scene) made every ratio a tie and Lemke's answer wrong by the floor
+    // (`sim::contact_pgs`'s test of a scene scaled by 1e-10 ended at z = 0).
     let floor = q.iter().fold(0.0 as Real, |a, v| a.max(v.abs()));
     // Tableau rows: [B⁻¹ (n entries) | b̄], row major, width n + 1.
     let width = n + 1;
