@@ -24,9 +24,11 @@ pub const DEFAULT: &str = "default";
 pub const CONTROL: &str = "control";
 
 /// The tightest solver tolerance of the reference. Not the 1e-10 the issue names: on a
-/// 200-fibre scene the matrix-free PGS stalls above 1e-8 and every step falls back to the
-/// assembled LCP, where Lemke's dense pivots dominate (layer 42 at 700/8: 3.0 s at 1e-5, 5.2 s
-/// at 1e-6, 57.5 s at 1e-7, more than 15 min at 1e-8; BENCHMARKS.md, "Work against precision").
+/// 200-fibre scene the matrix-free PGS stalls near 1e-7 (a drift between nearly redundant
+/// contacts) and the step falls back to the assembled LCP, where only Lemke's dense pivots
+/// finish (layer 42 at 700/8: 3.0 s at 1e-5, 5.2 s at 1e-6, 57.5 s at 1e-7, stopped after
+/// 6.5 min at 1e-8 with 92 % of it in Lemke; one Lemke solve of 3780 unknowns takes 49 s;
+/// BENCHMARKS.md, "Work against precision").
 pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 
 /// The reference fidelity: solver tolerance [`REFERENCE_TOLERANCE`], twice the sub-steps, 8
