@@ -199,6 +199,29 @@ fn run_all(
     runs.chunks(samples.len().max(1)).map(<[Run]>::to_vec).collect()
 }
 
+/// One rung's runs against a baseline's, case by case (W differences in pp).
+pub struct Paired {
+    /// Per case, the rung's W less the baseline's.
+    pub diffs: Vec<f64>,
+    /// RMS of `diffs`.
+    pub rms: f64,
+    /// Mean and standard error of `diffs`.
+    pub mean: shared::stats::Summary,
+    /// Pearson r of the two W columns (`None` when either is constant).
+    pub r: Option<f64>,
+}
+
+impl Paired {
+    /// `runs` against `baseline`, case by case.
+    pub fn of(runs: &[Run], baseline: &[Run]) -> Self {
+        let diffs: Vec<f64> = runs.iter().zip(baseline).map(|(a, b)| a.w - b.w).collect();
+        let rms = (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len().max(1) as f64).sqrt();
+        let (w, w_base): (Vec<f64>, Vec<f64>) = runs.iter().zip(baseline).map(|(a, b)| (a.w, b.w)).unzip();
+        let mean = shared::stats::Summary::of(&diffs);
+        Self { rms, mean, r: shared::stats::pearson(&w, &w_base).map(|p| p.r), diffs }
+    }
+}
+
 /// The rows: each rung against the reference (the first rung), with the Pareto front marked.
 pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
     let reference = &runs[0];
@@ -206,10 +229,11 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
         .iter()
         .zip(runs)
         .map(|(rung, rs)| {
-            let diffs: Vec<f64> = rs.iter().zip(reference).map(|(a, b)| a.w - b.w).collect();
+            let paired = Paired::of(rs, reference);
+            let diffs = &paired.diffs;
             // Per point: the mean of the per-case differences and its standard error.
             let mut by_point: Vec<((f64, f64), Vec<f64>)> = Vec::new();
-            for (s, d) in samples.iter().zip(&diffs) {
+            for (s, d) in samples.iter().zip(diffs) {
                 let p = (s.speed_rpm, s.gauge_thou);
                 match by_point.iter_mut().find(|(q, _)| *q == p) {
                     Some((_, v)) => v.push(*d),
@@ -224,8 +248,6 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
                 })
                 .max_by(|a, b| a.0.total_cmp(&b.0))
                 .unwrap_or((0.0, None));
-            let pooled = shared::stats::Summary::of(&diffs);
-            let (w, w_ref): (Vec<f64>, Vec<f64>) = rs.iter().zip(reference).map(|(a, b)| (a.w, b.w)).unzip();
             let mut seconds: Vec<f64> = rs.iter().map(|r| r.seconds).collect();
             seconds.sort_by(f64::total_cmp);
             Row {
@@ -237,10 +259,10 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
                 total_seconds: seconds.iter().sum(),
                 point_error_pp: point_error,
                 point_error_se_pp: point_se,
-                case_rms_error_pp: (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len().max(1) as f64).sqrt(),
-                mean_error_pp: pooled.mean.unwrap_or(0.0),
-                mean_error_se_pp: pooled.se,
-                w_correlation: shared::stats::pearson(&w, &w_ref).map(|p| p.r),
+                case_rms_error_pp: paired.rms,
+                mean_error_pp: paired.mean.mean.unwrap_or(0.0),
+                mean_error_se_pp: paired.mean.se,
+                w_correlation: paired.r,
                 solver_worst_error: rs.iter().map(|r| r.worst_error).fold(0.0, f64::max),
                 fallbacks: rs.iter().map(|r| r.fallbacks).sum(),
                 not_converged: rs.iter().map(|r| r.not_converged).sum(),

@@ -10,7 +10,7 @@ use anyhow::Context;
 use plotters::prelude::*;
 
 use super::rungs::{self, Rung};
-use super::{Row, Run, Sample};
+use super::{Paired, Row, Run, Sample};
 
 /// A point's error may be called within 1 pp of the reference when it is below this.
 pub const WITHIN_PP: f64 = 1.0;
@@ -162,19 +162,17 @@ pub fn chaos_floor(rungs: &[Rung], runs: &[Vec<Run>]) -> Option<String> {
     if d.is_empty() {
         return None;
     }
-    let diffs: Vec<f64> = c.iter().zip(d).map(|(a, b)| a.w - b.w).collect();
-    let rms = (diffs.iter().map(|x| x * x).sum::<f64>() / diffs.len() as f64).sqrt();
-    let same = diffs.iter().filter(|x| **x == 0.0).count();
-    let (wc, wd): (Vec<f64>, Vec<f64>) = c.iter().zip(d).map(|(a, b)| (a.w, b.w)).unzip();
-    let r = shared::stats::pearson(&wc, &wd).map_or_else(|| "undefined".to_owned(), |p| format!("{:.2}", p.r));
-    let mean = shared::stats::Summary::of(&diffs);
+    let p = Paired::of(c, d);
+    let same = p.diffs.iter().filter(|x| **x == 0.0).count();
+    let r = p.r.map_or_else(|| "undefined".to_owned(), |r| format!("{r:.2}"));
     Some(format!(
-        "\nChaos floor: the control moves a case's W from the default's by **{rms:.2} pp RMS** (same W in \
+        "\nChaos floor: the control moves a case's W from the default's by **{:.2} pp RMS** (same W in \
          {same} of {} cases, r = {r}, mean {:+.2} ± {} pp). A case RMS near this is the trajectory's chaos, \
          not the rung's fidelity.\n",
-        diffs.len(),
-        mean.mean.unwrap_or(0.0),
-        mean.se.map_or_else(|| "—".to_owned(), |x| format!("{x:.2}"))
+        p.rms,
+        p.diffs.len(),
+        p.mean.mean.unwrap_or(0.0),
+        p.mean.se.map_or_else(|| "—".to_owned(), |x| format!("{x:.2}"))
     ))
 }
 
