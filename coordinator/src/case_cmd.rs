@@ -6,9 +6,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use shared::config::CaseConfig;
-use shared::model::FibreProps;
 use shared::sim::{run_case, CaseResult};
-use shared::tuft::{generate, Tuft};
+use shared::tuft::{self, Tuft};
 
 use crate::cli::BadInput;
 
@@ -70,9 +69,7 @@ pub fn plan(
 
 /// Generates tuft τ of a configuration.
 pub fn make_tuft(cfg: &CaseConfig, index: u32) -> anyhow::Result<Tuft> {
-    let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
-    let touching = cfg.fidelity.touching_tolerance * props.diameter;
-    generate(&cfg.tuft, index, props.radius(), touching).with_context(|| format!("generating tuft {index}"))
+    tuft::for_case(cfg, index).with_context(|| format!("generating tuft {index}"))
 }
 
 /// Runs the plan.

@@ -9,10 +9,9 @@ use std::time::Instant;
 
 use anyhow::Context;
 use shared::config::CaseConfig;
-use shared::model::FibreProps;
 use shared::protocol::{CaseOutcome, CaseTask};
 use shared::sim::run_case;
-use shared::tuft::{generate, Tuft};
+use shared::tuft::{self, Tuft};
 
 /// The worker's state between cases: the base configuration and the tufts made so far.
 pub struct Runner {
@@ -46,7 +45,9 @@ impl Runner {
             .with_context(|| format!("the configuration at {} rpm, {} thou", task.speed_rpm, task.gauge_thou))?;
         let tuft = match self.tufts.entry(task.tuft) {
             std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => e.insert(make_tuft(&cfg, task.tuft)?),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(tuft::for_case(&cfg, task.tuft).with_context(|| format!("generating tuft {}", task.tuft))?)
+            }
         };
         let result = run_case(&cfg, tuft, task.layer, false);
         if result.invariants.non_finite || !result.w_percent.is_finite() {
@@ -54,13 +55,6 @@ impl Runner {
         }
         Ok(CaseOutcome::from_result(task.key, &result, result.seconds))
     }
-}
-
-/// Generates tuft τ of a configuration (as `tuftsweep case` does).
-fn make_tuft(cfg: &CaseConfig, index: u32) -> anyhow::Result<Tuft> {
-    let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
-    let touching = cfg.fidelity.touching_tolerance * props.diameter;
-    generate(&cfg.tuft, index, props.radius(), touching).with_context(|| format!("generating tuft {index}"))
 }
 
 fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {

@@ -3,7 +3,7 @@
 //! λ = dtex × 0.1 µg/mm; d_f = √(4λ / (πρ)) with ρ in µg/mm³ (1 g/cm³ = 1000 µg/mm³);
 //! segment mass m = λ l; rod inertia I⊥ = m (l²/12 + r²/4), I∥ = m r²/2.
 
-use crate::config::MaterialProps;
+use crate::config::{CaseConfig, MaterialProps};
 
 /// Derived fibre properties.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -43,9 +43,20 @@ impl FibreProps {
         }
     }
 
+    /// A case configuration's fibre: its material (preset and overrides) and segment length.
+    pub fn of_case(cfg: &CaseConfig) -> Self {
+        Self::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm)
+    }
+
     /// Radius r_f, mm.
     pub fn radius(&self) -> f64 {
         0.5 * self.diameter
+    }
+
+    /// The gap below which two of these fibres touch at the configuration's
+    /// `fidelity.touching_tolerance` (in diameters), mm.
+    pub fn touching_mm(&self, cfg: &CaseConfig) -> f64 {
+        cfg.fidelity.touching_tolerance * self.diameter
     }
 }
 

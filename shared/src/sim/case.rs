@@ -159,8 +159,8 @@ pub fn below_gauge(cfg: &CaseConfig, layer: u32) -> bool {
 pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) -> CaseResult {
     let start = Instant::now();
     let t = TakerIn::new(&cfg.machine);
-    let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
-    let touching = cfg.fidelity.touching_tolerance * props.diameter;
+    let props = FibreProps::of_case(cfg);
+    let touching = props.touching_mm(cfg);
     let length = tuft.length();
     let no_dynamics = |reason, lx| {
         let (w, withdrawn) = as_generated(tuft, touching);
@@ -277,9 +277,8 @@ mod tests {
     fn below_gauge_layers_need_no_dynamics_and_their_shortcut_w_is_the_contact_graphs() {
         let mut cfg = CaseConfig::default();
         cfg.tuft.fibres = 40;
-        let props = FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
-        let touching = cfg.fidelity.touching_tolerance * props.diameter;
-        let tuft = crate::tuft::generate(&cfg.tuft, 0, props.radius(), touching).expect("a tuft");
+        let touching = FibreProps::of_case(&cfg).touching_mm(&cfg);
+        let tuft = crate::tuft::for_case(&cfg, 0).expect("a tuft");
         assert_eq!(w_of(&tuft.fibres, tuft.radius, touching), (100.0, 0), "the contact graph");
         assert_eq!(as_generated(&tuft, touching), (100.0, 0), "the shortcut");
         // At another tolerance the graph is built (a tighter one may split the tuft).

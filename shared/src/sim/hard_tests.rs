@@ -123,9 +123,7 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
 /// A whole case (200-fibre tuft, layer `layer`) at a hard setting: it must be carded, with no
 /// NaN, every solve converged and every invariant held. Returns W.
 fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> f64 {
-    let props = crate::model::FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
-    let touching = cfg.fidelity.touching_tolerance * props.diameter;
-    let tuft = crate::tuft::generate(&cfg.tuft, 0, props.radius(), touching).expect("the tuft is made");
+    let tuft = crate::tuft::for_case(cfg, 0).expect("the tuft is made");
     let r = super::run_case(cfg, &tuft, layer, false);
     let (v, i) = (&r.solver, &r.invariants);
     println!(
@@ -158,7 +156,7 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> f64 {
 fn a_dense_tuft() {
     let mut cfg = crate::config::CaseConfig::default();
     cfg.tuft.box_mm = [4.3, 0.3, 0.3];
-    let props = crate::model::FibreProps::new(&cfg.material.resolve(), cfg.tuft.segment_length_mm);
+    let props = crate::model::FibreProps::of_case(&cfg);
     let t = &cfg.tuft;
     let fibre_volume =
         f64::from(t.fibres * t.segments) * t.segment_length_mm * 0.25 * std::f64::consts::PI * props.diameter.powi(2);

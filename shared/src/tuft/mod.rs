@@ -9,6 +9,9 @@ mod generate;
 
 use nalgebra::Vector3;
 
+use crate::config::CaseConfig;
+use crate::model::FibreProps;
+
 pub use compact::{compact, CompactParams, Compaction};
 pub use generate::{generate, tuft_seed};
 
@@ -35,6 +38,13 @@ impl Tuft {
         let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
         hi - lo
     }
+}
+
+/// Tuft `index` of a case configuration: its fibres' radius from the material, touching at the
+/// configuration's touching tolerance. What every command and the worker run a case on.
+pub fn for_case(cfg: &CaseConfig, index: u32) -> Result<Tuft, TuftError> {
+    let props = FibreProps::of_case(cfg);
+    generate(&cfg.tuft, index, props.radius(), props.touching_mm(cfg))
 }
 
 /// Why a tuft could not be made.
@@ -70,14 +80,11 @@ pub enum TuftError {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::{CaseConfig, TuftParams};
+    use crate::config::TuftParams;
     use crate::evaluate::{largest_assembly, touching_pairs};
-    use crate::model::FibreProps;
 
     fn default_tuft(index: u32) -> Tuft {
-        let c = CaseConfig::default();
-        let f = FibreProps::new(&c.material.resolve(), c.tuft.segment_length_mm);
-        generate(&c.tuft, index, f.radius(), c.fidelity.touching_tolerance * f.diameter).unwrap()
+        for_case(&CaseConfig::default(), index).unwrap()
     }
 
     /// MODEL.md §10: the generated tuft is one touching assembly (W = 100 %) with several contacts
