@@ -1,5 +1,6 @@
 //! Running one case: the task's point set on the base configuration, the tuft generated (and
-//! cached by index: generation does not depend on speed or gauge), `run_case` inside
+//! cached by index, a failure too: generation does not depend on speed or gauge, so a tuft that
+//! cannot be made fails every case of it with the same reason at no further cost), `run_case` inside
 //! `catch_unwind`. A panic, an error or non-finite values make a failed outcome; solver
 //! non-convergence does not (it is in the outcome's fields).
 
@@ -13,16 +14,19 @@ use shared::protocol::{CaseOutcome, CaseTask};
 use shared::sim::run_case;
 use shared::tuft::{self, Tuft};
 
-/// The worker's state between cases: the base configuration and the tufts made so far.
+/// The worker's state between cases: the base configuration and the tufts made so far, or why
+/// one could not be made.
 pub struct Runner {
     base: CaseConfig,
-    tufts: HashMap<u32, Tuft>,
+    tufts: HashMap<u32, Result<Tuft, String>>,
+    /// Tufts generated (or attempted) so far.
+    generated: usize,
 }
 
 impl Runner {
     /// A runner over the sweep's base configuration.
     pub fn new(base: CaseConfig) -> Self {
-        Self { base, tufts: HashMap::new() }
+        Self { base, tufts: HashMap::new(), generated: 0 }
     }
 
     /// Runs `task`; never panics.
@@ -43,12 +47,12 @@ impl Runner {
         cfg.machine.gauge_thou = task.gauge_thou;
         cfg.validate()
             .with_context(|| format!("the configuration at {} rpm, {} thou", task.speed_rpm, task.gauge_thou))?;
-        let tuft = match self.tufts.entry(task.tuft) {
-            std::collections::hash_map::Entry::Occupied(e) => e.into_mut(),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(tuft::for_case(&cfg, task.tuft).with_context(|| format!("generating tuft {}", task.tuft))?)
-            }
-        };
+        let generated = &mut self.generated;
+        let tuft = self.tufts.entry(task.tuft).or_insert_with(|| {
+            *generated += 1;
+            tuft::for_case(&cfg, task.tuft).map_err(|e| format!("generating tuft {}: {e}", task.tuft))
+        });
+        let tuft = tuft.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
         let result = run_case(&cfg, tuft, task.layer, false);
         if result.invariants.non_finite || !result.w_percent.is_finite() {
             anyhow::bail!("the case produced non-finite values (W = {})", result.w_percent);
@@ -85,5 +89,27 @@ mod tests {
         let o = r.run(&bad);
         assert!(o.is_failed());
         assert!(o.failure.as_str().contains("taker_in_speed_rpm"), "{}", o.failure.as_str());
+    }
+
+    /// A tuft that cannot be made (fibres that do not fit their box) fails each of its cases
+    /// with generation's reason, and is attempted once, not once a case.
+    #[test]
+    fn a_tuft_that_cannot_be_made_fails_its_cases_and_is_attempted_once() {
+        let mut cfg = CaseConfig::default();
+        cfg.tuft.fibres = 400;
+        cfg.tuft.box_mm = [4.3, 0.05, 0.05];
+        let mut r = Runner::new(cfg);
+        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let reasons: Vec<String> = [1, 2, 3]
+            .map(|key| r.run(&CaseTask { key, layer: 48 + key as u32, ..task }))
+            .iter()
+            .map(|o| {
+                assert!(o.is_failed());
+                o.failure.as_str().to_owned()
+            })
+            .collect();
+        assert!(reasons[0].starts_with("generating tuft 0: tuft seed"), "{}", reasons[0]);
+        assert!(reasons.iter().all(|s| *s == reasons[0]), "{reasons:?}");
+        assert_eq!(r.generated, 1);
     }
 }

@@ -10,7 +10,13 @@ use super::roles::Role;
 use super::scene::{Scene, SceneParams};
 use super::teeth::Teeth;
 use super::tests::{no_teeth, params, straight, thrown_across};
+use crate::config::Machine;
 use crate::model::TakerIn;
+
+/// The default machine's tooth tip radius, mm: how far a carded point may be from its tooth.
+fn tip_radius() -> f64 {
+    Machine::default().tip_radius_mm
+}
 
 /// The default scene parameters with friction coefficient `mu`; the taker-in; d_f.
 fn setup(mu: f64) -> (SceneParams, TakerIn, f64) {
@@ -43,7 +49,7 @@ fn run_and_check(name: &str, mut s: Scene, steps: usize) -> Scene {
     assert!(v.solves > 0, "{name}: the fibres never met");
     assert!(!i.non_finite, "{name}: {i:?}");
     assert_eq!(v.not_converged, 0, "{name}: {v:?}");
-    let broken = i.violations(0.02);
+    let broken = i.violations(tip_radius());
     assert!(broken.is_empty(), "{name}: {broken:?}");
     s
 }
@@ -96,10 +102,10 @@ fn very_high_friction() {
 /// rule says carded; the scene must stay sound through the switch from grip to card.
 #[test]
 fn gripped_and_hooked_at_the_cf_eg_boundary() {
-    let (p, t, _) = setup(0.25);
+    let (p, t, d_f) = setup(0.25);
     // Joint points at x = -1, 0, 1, 2 (y = 0): gripped at the second; tooth 0 of column 0 runs
     // along y = 0 and appears at x0 = 0.999, just behind the third.
-    let teeth = Teeth::new(0.999, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.026);
+    let teeth = Teeth::new(0.999, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.5 * d_f + tip_radius());
     let fibre = straight(Vector3::new(-1.0, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0));
     let other = straight(Vector3::new(0.5, 0.02, -1.0), Vector3::new(0.0, 0.0, 1.0));
     let p = SceneParams { drop_withdrawn_fibres: false, ..p };
@@ -116,7 +122,7 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
     // CF ≥ EG: at the boundary the card wins (hooked in the step it is first gripped).
     assert!(matches!(s.roles[0], Role::Carded(_)), "{:?}", s.roles[0]);
     assert!(!s.invariants.non_finite && s.solver.not_converged == 0);
-    let broken = s.invariants.violations(0.02);
+    let broken = s.invariants.violations(tip_radius());
     assert!(broken.is_empty(), "{broken:?}");
 }
 
