@@ -27,6 +27,9 @@ pub struct ContactRows {
     pub fibre: [usize; 2],
     /// The two segments (index along each fibre).
     pub segment: [usize; 2],
+    /// Which contact of the segment pair: 0 at its closest points; 1 and 2 at the ends of the
+    /// stretch where nearly parallel segments face each other (`geometry::facing_ends`).
+    pub point: usize,
     /// Per side, the rows `[t, r × t]` (normal first, then the friction directions); side 0 with
     /// the minus sign, so that the sum is the velocity of side 1 relative to side 0.
     pub rows: [Vec<[f64; 6]>; 2],
@@ -85,7 +88,7 @@ impl ContactRows {
             let th = std::f64::consts::TAU * k as f64 / directions as f64;
             push(th.cos() * t1 + th.sin() * t2);
         }
-        Self { fibre, segment, rows, normal: n, gap, mu, curvature }
+        Self { fibre, segment, point: 0, rows, normal: n, gap, mu, curvature }
     }
 
     /// Unknowns of this contact's block.

@@ -69,6 +69,24 @@ fn nearly_parallel_fibres_in_contact_along_their_length() {
     assert!(s.fibres[1][1].v.x > s.params.feed_speed + 0.05, "B was not pushed");
 }
 
+/// Two parallel fibres two diameters apart, both across one tooth's path: the tooth hooks the
+/// first and drags it into the second, which it hooks a moment later, and the two turn about
+/// their hooks pressed together along their length (a clump on one tooth, as in a carded tuft).
+/// A single contact at the closest points of such a pair let them sink 0.26 d_f into each other
+/// here; the contacts at the ends of the facing stretch hold them apart.
+#[test]
+fn parallel_fibres_hooked_by_one_tooth() {
+    let (p, t, d) = setup(0.25);
+    let teeth = Teeth::new(2.0, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.5 * d + tip_radius());
+    let a = straight(Vector3::new(2.3, -1.2, 0.0), Vector3::new(0.0, 1.0, 0.0));
+    let b = straight(Vector3::new(2.3 + 2.0 * d, -1.7, 0.0), Vector3::new(0.0, 1.0, 0.0));
+    let p = SceneParams { drop_withdrawn_fibres: false, ..p };
+    let s = run_and_check("parallel, on one tooth", Scene::new(&[a, b], teeth, p), 60);
+    for r in &s.roles {
+        assert!(matches!(r, Role::Carded(h) if h.column == 0 && h.tooth == 0), "{r:?}");
+    }
+}
+
 /// Eight fibres lying across one segment of a ninth, which is driven up into them: many
 /// contacts on one segment, coupled through one fibre's dynamics.
 #[test]

@@ -8,7 +8,9 @@
 //! normal row would be violated by the velocities without it, or when it carried impulse in the
 //! previous sub-step; after a solve, pairs that the new velocities would close enter too and the
 //! LCP is solved again (warm-started), up to `max_rounds` rounds. A pair that is not in the LCP
-//! provably has no impulse: its normal row holds without one.
+//! provably has no impulse: its normal row holds without one. A pair has one contact, at its
+//! closest points, unless the segments are nearly parallel: then also one at each end of the
+//! stretch where they face each other, so that the line they touch along is held.
 
 use std::collections::BTreeMap;
 use std::time::Instant;
@@ -26,7 +28,7 @@ use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
 use crate::contact::{NearList, Segment};
 use crate::evaluate::UnionFind;
-use crate::geometry::{apart_beyond, capsule_gap, contact_normal};
+use crate::geometry::{apart_beyond, capsule_gap, contact_normal, facing_ends, ClosestPoints};
 use crate::lcp::policy::solve_warm;
 use crate::lcp::report::{MethodUsed, Stage, Termination};
 use crate::lcp::{Method, SolveOptions, SolveReport, Status};
@@ -91,7 +93,7 @@ pub struct Scene {
     /// The parameters.
     pub params: SceneParams,
     /// Impulses of the previous sub-step by segment pair (warm start and contact persistence).
-    warm: BTreeMap<[usize; 4], Vec<f64>>,
+    warm: BTreeMap<ContactKey, Vec<f64>>,
     /// Fibres ever hooked.
     pub ever_carded: Vec<bool>,
     /// Solver statistics so far.
@@ -106,7 +108,7 @@ pub struct Scene {
     margin: f64,
     /// The segment pairs the current step looked at (its candidates within the margin, in the
     /// LCP or not): the contact post-stabilisation keeps all of them apart.
-    pairs: Vec<[usize; 4]>,
+    pairs: Vec<ContactKey>,
     /// The near segment pairs, kept across steps (detection's broad phase).
     near: NearList,
     /// Steps taken (sub-steps and their parts), retried ones included.
@@ -114,6 +116,19 @@ pub struct Scene {
     /// Steps taken again, split finer, because the solve made a segment turn too far.
     pub retried: u32,
 }
+
+/// A contact's identity across steps: fibre, segment, fibre, segment, and which contact of the
+/// segment pair ([`ContactRows::point`]).
+type ContactKey = [usize; 5];
+
+/// Nearly parallel segments, sin θ at most this, touch along a line: besides the contact at their
+/// closest points they get one at each end of the stretch where they face each other, when that
+/// end is within the margin and a quarter of a segment or more from the closest points [R: one
+/// contact let two fibres on one tooth, 0.04 rad apart, sink 0.9 d_f into each other in a step].
+const LINE_CONTACT_SIN: f64 = 0.1;
+/// How far (in A's segment parameter) an end of the facing stretch must be from the closest
+/// points to be a contact of its own.
+const LINE_CONTACT_SPACING: f64 = 0.25;
 
 /// Gauss–Seidel passes at most of the contact post-stabilisation (it stops once no pair is
 /// deeper than allowed).
@@ -443,18 +458,30 @@ impl Scene {
                 let k = [fi, si.index as usize, fj, sj.index as usize];
                 tracing::debug!(
                     step = self.steps, time = self.time, fi, fj, si = si.index, sj = sj.index,
-                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.contains(&k),
+                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.contains(&[k[0], k[1], k[2], k[3], 0]),
                     roles = ?(self.roles[fi].name(), self.roles[fj].name()), "deep overlap"
                 );
             }
             if gap > margin {
                 continue;
             }
-            let n = contact_normal(si.a, si.b, sj.a, sj.b, &cp);
-            let pts = [cp.point_a + p.radius * n, cp.point_b - p.radius * n];
             let (ki, kj) = (si.index as usize, sj.index as usize);
             let st = [&self.fibres[fi][ki], &self.fibres[fj][kj]];
-            out.push(ContactRows::new([fi, fj], [ki, kj], st, pts, n, gap, p.mu, p.directions));
+            let contact = |c: &ClosestPoints, gap: f64, point: usize| {
+                let n = contact_normal(si.a, si.b, sj.a, sj.b, c);
+                let pts = [c.point_a + p.radius * n, c.point_b - p.radius * n];
+                ContactRows { point, ..ContactRows::new([fi, fj], [ki, kj], st, pts, n, gap, p.mu, p.directions) }
+            };
+            out.push(contact(&cp, gap, 0));
+            let (d1, d2) = (si.b - si.a, sj.b - sj.a);
+            if d1.cross(&d2).norm() <= LINE_CONTACT_SIN * d1.norm() * d2.norm() {
+                for (k, end) in facing_ends(si.a, si.b, sj.a, sj.b).into_iter().flatten().enumerate() {
+                    let gap = end.distance - 2.0 * p.radius;
+                    if gap <= margin && (end.s - cp.s).abs() >= LINE_CONTACT_SPACING {
+                        out.push(contact(&end, gap, k + 1));
+                    }
+                }
+            }
         }
         self.invariants.penetration = self.invariants.penetration.max(deepest / (2.0 * p.radius));
         out
@@ -473,7 +500,7 @@ impl Scene {
         let offset =
             |c: &ContactRows| normal_offset(c.gap, p.h, p.allowed_overlap, p.contact_correction) + p.h * c.curvature;
         let mut offsets: Vec<f64> = cands.iter().map(offset).collect();
-        let key = |c: &ContactRows| [c.fibre[0], c.segment[0], c.fibre[1], c.segment[1]];
+        let key = |c: &ContactRows| [c.fibre[0], c.segment[0], c.fibre[1], c.segment[1], c.point];
         let closing = |ct: &ContactRows, off: f64, nu: &[&DVector<f64>]| {
             ct.row_velocity(0, [nu[ct.fibre[0]], nu[ct.fibre[1]]]) + off < -1e-9
         };
@@ -538,7 +565,7 @@ impl Scene {
             }
             if fresh.iter().any(|&b| b) {
                 let mut clock = Instant::now();
-                let known: std::collections::HashSet<[usize; 4]> = cands.iter().map(key).collect();
+                let known: std::collections::HashSet<ContactKey> = cands.iter().map(key).collect();
                 let mut extra = self.detect(&fresh, &skip);
                 extra.retain(|ct| !known.contains(&key(ct)));
                 self.times.detect += lap(&mut clock);
@@ -639,8 +666,8 @@ impl Scene {
         let mut pushed = vec![false; self.fibres.len()];
         for _ in 0..CONTACT_PROJECTION_PASSES {
             let mut any = false;
-            for &[fi, si, fj, sj] in &self.pairs {
-                if !(before[fi] || before[fj] || pushed[fi] || pushed[fj]) {
+            for &[fi, si, fj, sj, point] in &self.pairs {
+                if point != 0 || !(before[fi] || before[fj] || pushed[fi] || pushed[fj]) {
                     continue;
                 }
                 let (a0, a1) = self.fibres[fi][si].ends(l);
