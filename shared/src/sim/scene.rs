@@ -92,7 +92,7 @@ pub struct Scene {
     pub time: f64,
     /// The parameters.
     pub params: SceneParams,
-    /// Impulses of the previous sub-step by segment pair (warm start and contact persistence).
+    /// Impulses of the previous sub-step by contact (warm start and contact persistence).
     warm: BTreeMap<ContactKey, Vec<f64>>,
     /// Fibres ever hooked.
     pub ever_carded: Vec<bool>,
@@ -106,8 +106,8 @@ pub struct Scene {
     h: f64,
     /// The current step's contact margin, mm.
     margin: f64,
-    /// The segment pairs the current step looked at (its candidates within the margin, in the
-    /// LCP or not): the contact post-stabilisation keeps all of them apart.
+    /// The contacts the current step looked at (its candidates within the margin, in the LCP or
+    /// not): the contact post-stabilisation keeps all of their segment pairs apart.
     pairs: Vec<ContactKey>,
     /// The near segment pairs, kept across steps (detection's broad phase).
     near: NearList,
@@ -455,10 +455,10 @@ impl Scene {
             let (cp, gap) = capsule_gap(si.a, si.b, sj.a, sj.b, p.radius, p.radius);
             deepest = deepest.max(-gap);
             if -gap > 0.05 * 2.0 * p.radius {
-                let k = [fi, si.index as usize, fj, sj.index as usize];
+                let k = [fi, si.index as usize, fj, sj.index as usize, 0];
                 tracing::debug!(
                     step = self.steps, time = self.time, fi, fj, si = si.index, sj = sj.index,
-                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.contains(&[k[0], k[1], k[2], k[3], 0]),
+                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.contains(&k),
                     roles = ?(self.roles[fi].name(), self.roles[fj].name()), "deep overlap"
                 );
             }
