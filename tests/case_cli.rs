@@ -25,13 +25,18 @@ fn f(v: &Value, path: &[&str]) -> f64 {
 /// of d_f, friction inside its cone (to the solver tolerance), no NaN, gripped points with the
 /// feed and carded points with their tooth (to a few µm), every solve converged.
 fn assert_invariants(v: &Value) {
+    assert_invariants_within(v, 1e-2);
+}
+
+/// [`assert_invariants`] with a carded point allowed `card_mm` off its tooth.
+fn assert_invariants_within(v: &Value, card_mm: f64) {
     assert_eq!(v["carded"], true, "{v}");
     assert!(f(v, &["invariants", "joint_separation"]) < 1e-3, "{v}");
     assert!(f(v, &["invariants", "penetration"]) < 0.1, "{v}");
     assert!(f(v, &["invariants", "cone_excess"]) < 1e-3, "{v}");
     assert_eq!(v["invariants"]["non_finite"], false);
     assert!(f(v, &["invariants", "grip_position_error"]) < 5e-3, "{v}");
-    assert!(f(v, &["invariants", "card_position_error"]) < 1e-2, "{v}");
+    assert!(f(v, &["invariants", "card_position_error"]) < card_mm, "{v}");
     assert_eq!(f(v, &["solver", "not_converged"]), 0.0, "{v}");
     assert!(f(v, &["solver", "worst_error"]) <= 1e-5 * (1.0 + 1e-9), "{v}");
     let w = f(v, &["w_percent"]);
@@ -90,6 +95,16 @@ fn a_clump_of_carded_fibres_is_pulled_apart() {
 #[test]
 fn an_anchor_error_is_closed_without_a_jerk() {
     assert_invariants(&case(&["--speed", "500", "--gauge", "8", "--tuft", "0", "--layer", "21"]));
+}
+
+/// Regression: carded neighbours swinging about a gripped fibre dragged its compliant grip faster
+/// than the correction's limit of one tooth speed, and the error grew step after step to 12.3 µm.
+/// A grip now closes its error at up to four tooth speeds; the cards take more of the tug (11 µm
+/// here), within the model's allowance of the tooth's tip radius, 20 µm.
+#[test]
+fn a_grip_tugged_by_carded_neighbours_holds() {
+    let v = case(&["--speed", "600", "--gauge", "8", "--tuft", "6", "--layer", "46"]);
+    assert_invariants_within(&v, 0.02);
 }
 
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the

@@ -130,6 +130,12 @@ const LINE_CONTACT_SIN: f64 = 0.1;
 /// points to be a contact of its own.
 const LINE_CONTACT_SPACING: f64 = 0.25;
 
+/// A grip closes its error at up to this many tooth speeds, a card at one [R]: at one, carded
+/// neighbours swinging about a gripped fibre dragged its compliant grip faster than it closed, and
+/// the error grew step after step (12.3 µm at 600 rpm, 8 thou, tuft 6, layer 46; 5 µm allowed).
+/// Still a limit, so that an error is not closed at error / h in a finely split step.
+const GRIP_CORRECTION_SPEEDS: f64 = 4.0;
+
 /// Gauss–Seidel passes at most of the contact post-stabilisation (it stops once no pair is
 /// deeper than allowed).
 const CONTACT_PROJECTION_PASSES: usize = 16;
@@ -352,7 +358,7 @@ impl Scene {
                 along: g.along,
                 target: g.target(t, self.params.feed_speed),
                 velocity: Vector3::new(self.params.feed_speed, 0.0, 0.0),
-                max_correction: self.teeth.speed,
+                max_correction: GRIP_CORRECTION_SPEEDS * self.teeth.speed,
             }),
             Role::Carded(h) => Some(Anchor {
                 segment: h.segment,
