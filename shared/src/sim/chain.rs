@@ -108,9 +108,10 @@ pub struct Anchor {
     /// The target's velocity, mm/ms.
     pub velocity: Vector3<f64>,
     /// The fastest the point is driven to close an error (its distance from where the target
-    /// was at the step's start), mm/ms [R: the tooth speed for a card, four for a grip]. Without a limit, an error left by
-    /// a violent step is closed in the next one at error / h, which in a finely split step is
-    /// hundreds of mm/ms and spins the fibre (measured: 0.33 rad in one step, 0.26 d_f overlaps).
+    /// was at the step's start), mm/ms [R: the tooth speed for a card, four for a grip]. Without
+    /// a limit, an error left by a violent step is closed in the next one at error / h, which in
+    /// a finely split step is hundreds of mm/ms and spins the fibre (measured: 0.33 rad in one
+    /// step, 0.26 d_f overlaps).
     pub max_correction: f64,
 }
 
