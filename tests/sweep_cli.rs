@@ -603,7 +603,7 @@ fn status_reports_done_and_total() {
         assert!(text.contains("not running"), "{text}");
         text
     };
-    status(&format!("{CASES} / {CASES} done (100.0 %), 0 failed, 32 carded"));
+    status(&format!("{CASES} / {CASES} done (100.0 %), 0 failed, 32 carded, "));
     // A stopped sweep: the journal cut after 15 records, then inside the 15th.
     let path = out.join("journal.bin");
     let (_, ends) = journal(&path);
@@ -617,4 +617,41 @@ fn status_reports_done_and_total() {
     let o = tuftsweep(&["status", s(&t.0)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("manifest.json"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_case_that_breaks_an_invariant_is_done_counted_and_reported() {
+    // A tooth tip of 1 nm: the tip radius is only the card invariant's limit (no physics uses
+    // it), so every carded case's point is "off" its tooth and breaks the invariant.
+    let t = Tmp::new("broken");
+    let sweep = t.join("tiny-tip.toml");
+    std::fs::write(&sweep, SWEEP.replace("layers = 10\n", "layers = 10\ntip_radius_mm = 1e-6\n")).unwrap();
+    let out = t.join("out");
+    let o = run(&sweep, &out, 2, &["--tufts", "1", "--layers", "4"]);
+    assert!(o.status.success(), "a broken invariant is not a failure: {}", stderr(&o));
+    let (carded, broken) = (cases_csv_column(&out, "carded"), cases_csv_column(&out, "broken"));
+    assert!(cases_csv_column(&out, "status").iter().all(|s| s == "done"));
+    assert!(cases_csv_column(&out, "w_percent").iter().all(|w| w.parse::<f64>().is_ok()), "W is kept");
+    for (c, b) in carded.iter().zip(&broken) {
+        assert_eq!(c == "true", b.contains("carded point"), "carded {c}, broken {b:?}");
+    }
+    let n = carded.iter().filter(|c| *c == "true").count();
+    assert!(n >= 1, "no carded case among {carded:?}");
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let mut lines = summary.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (mut carded_sum, mut broken_sum) = (0, 0);
+    for line in lines {
+        let row: Vec<usize> = line.split(',').map(|f| f.parse().unwrap_or(0)).collect();
+        assert_eq!(row[col("carded")], row[col("broken")], "every carded case of a point broke: {line}");
+        (carded_sum, broken_sum) = (carded_sum + row[col("carded")], broken_sum + row[col("broken")]);
+    }
+    assert_eq!((carded_sum, broken_sum), (n, n), "{summary}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains(&format!("Cases that broke an invariant ({n};")), "{report}");
+    let f = log_fields(&o, "case broke an invariant");
+    assert!(f["broken"].as_str().is_some_and(|b| b.contains("carded point")), "{f}");
+    let status = tuftsweep(&["status", s(&out)]);
+    assert!(String::from_utf8_lossy(&status.stdout).contains(&format!("{n} carded, {n} broke an invariant")));
 }

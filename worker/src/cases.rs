@@ -57,7 +57,7 @@ impl Runner {
         if result.invariants.non_finite || !result.w_percent.is_finite() {
             anyhow::bail!("the case produced non-finite values (W = {})", result.w_percent);
         }
-        Ok(CaseOutcome::from_result(task.key, &result, result.seconds))
+        Ok(CaseOutcome::from_result(task.key, &result, result.seconds, cfg.machine.tip_radius_mm))
     }
 }
 

@@ -30,6 +30,8 @@ pub struct PointSummary {
     pub failed: usize,
     /// Finished cases that needed dynamics.
     pub carded: usize,
+    /// Finished cases that broke an invariant (counted in W, listed in the report).
+    pub broken: usize,
     /// W over the finished cases, %.
     pub w: Summary,
     /// Mean W per layer, ascending by layer (layers with no finished case are left out).
@@ -43,13 +45,14 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
         cases: usize,
         failed: usize,
         carded: usize,
+        broken: usize,
         w: Vec<f64>,
         layers: BTreeMap<u32, Vec<f64>>,
     }
     let mut acc: Vec<Acc> = run
         .points
         .iter()
-        .map(|_| Acc { cases: 0, failed: 0, carded: 0, w: Vec::new(), layers: BTreeMap::new() })
+        .map(|_| Acc { cases: 0, failed: 0, carded: 0, broken: 0, w: Vec::new(), layers: BTreeMap::new() })
         .collect();
     for case in &run.cases {
         let Some(a) = acc.get_mut(case.point as usize) else {
@@ -66,6 +69,7 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
             continue;
         }
         a.carded += usize::from(case.carded);
+        a.broken += usize::from(case.is_broken());
         a.w.push(case.w_percent);
         a.layers.entry(case.layer).or_default().push(case.w_percent);
     }
@@ -78,6 +82,7 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
             cases: a.cases,
             failed: a.failed,
             carded: a.carded,
+            broken: a.broken,
             w: Summary::of(&a.w),
             layers: a
                 .layers

@@ -3,7 +3,7 @@
 use super::{RunResults, STATUS_DONE};
 
 /// The columns of `cases.csv`.
-pub(super) const HEADER: [&str; 21] = [
+pub(super) const HEADER: [&str; 24] = [
     "key",
     "speed_rpm",
     "gauge_thou",
@@ -20,6 +20,9 @@ pub(super) const HEADER: [&str; 21] = [
     "not_converged",
     "worst_error",
     "penetration_df",
+    "grip_error_mm",
+    "card_error_mm",
+    "broken",
     "seconds",
     "worker",
     "attempts",
@@ -62,6 +65,9 @@ pub(super) fn render(run: &RunResults) -> anyhow::Result<Vec<u8>> {
             c.not_converged.to_string(),
             num(c.worst_error),
             num(c.penetration),
+            num(c.grip_error),
+            num(c.card_error),
+            c.broken.clone(),
             num(c.seconds),
             c.worker.to_string(),
             c.attempts.to_string(),

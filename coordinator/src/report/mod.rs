@@ -105,12 +105,24 @@ pub struct CaseRow {
     pub worst_error: f64,
     /// Deepest contact overlap, as a fraction of the fibre diameter.
     pub penetration: f64,
+    /// Largest distance of a gripped point from the feed's path, mm.
+    pub grip_error: f64,
+    /// Largest distance of a carded point from its tooth's path, mm.
+    pub card_error: f64,
+    /// The invariants a finished case broke, `; `-separated; empty when they held. Such a case
+    /// counts in W and is listed as broken.
+    pub broken: String,
 }
 
 impl CaseRow {
     /// Whether the case finished (and so counts in the W statistics).
     pub fn is_done(&self) -> bool {
         self.status == STATUS_DONE
+    }
+
+    /// Whether the case finished and broke an invariant.
+    pub fn is_broken(&self) -> bool {
+        self.is_done() && !self.broken.is_empty()
     }
 }
 

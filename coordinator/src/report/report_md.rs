@@ -8,8 +8,8 @@ use shared::stats::quantile_sorted;
 
 use super::{files, CaseRow, Comparison, PointSummary, RunResults};
 
-/// Failed cases listed one by one before the rest are only counted.
-const MAX_FAILED_LISTED: usize = 50;
+/// Failed (or broken) cases listed one by one before the rest are only counted.
+const MAX_LISTED: usize = 50;
 
 /// A rounded value or `–`.
 fn r(x: Option<f64>, digits: usize) -> String {
@@ -39,6 +39,26 @@ fn time_row(out: &mut String, label: &str, cases: &[&CaseRow]) {
     let total: f64 = secs.iter().filter(|s| s.is_finite()).sum();
     let [_, median, p95, _] = spread(secs);
     let _ = writeln!(out, "| {label} | {} | {} | {} | {total:.1} |", cases.len(), r(median, 3), r(p95, 3));
+}
+
+/// A table of `cases` (at most [`MAX_LISTED`] rows, the rest counted), its last column `what`
+/// holding `text` of each case.
+fn case_table(out: &mut String, run: &RunResults, cases: &[&CaseRow], what: &str, text: impl Fn(&CaseRow) -> String) {
+    let _ = writeln!(
+        out,
+        "| key | speed (rpm) | gauge (thou) | tuft | layer | attempts | {what} |\n|---|---:|---:|---:|---:|---:|---|"
+    );
+    for c in cases.iter().take(MAX_LISTED) {
+        let (speed, gauge) =
+            run.points.get(c.point as usize).map_or((f64::NAN, f64::NAN), |p| (p.speed_rpm, p.gauge_thou));
+        let cell = text(c).replace('|', "\\|").replace('\n', " ");
+        let _ =
+            writeln!(out, "| `{}` | {speed} | {gauge} | {} | {} | {} | {cell} |", c.key, c.tuft, c.layer, c.attempts);
+    }
+    if cases.len() > MAX_LISTED {
+        let _ = writeln!(out, "\n… and {} more: see `{}`.", cases.len() - MAX_LISTED, files::CASES_CSV);
+    }
+    out.push('\n');
 }
 
 /// Renders `report.md`.
@@ -73,19 +93,20 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
     );
     let _ = writeln!(
         out,
-        "| speed (rpm) | gauge (thou) | series | cases | failed | carded | mean W | sd | se | 95 % interval |"
+        "| speed (rpm) | gauge (thou) | series | cases | failed | carded | broken | mean W | sd | se | 95 % interval |"
     );
-    let _ = writeln!(out, "|---:|---:|---|---:|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(out, "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|");
     for p in points {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} – {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} – {} |",
             p.point.speed_rpm,
             p.point.gauge_thou,
             p.point.series.join(", "),
             p.cases,
             p.failed,
             p.carded,
+            p.broken,
             r(p.w.mean, 3),
             r(p.w.sd, 3),
             r(p.w.se, 3),
@@ -186,21 +207,21 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
         let _ = writeln!(out, "No case failed.\n");
     } else {
         let _ = writeln!(out, "Failed cases ({}):\n", failed.len());
-        let _ = writeln!(out, "| key | speed (rpm) | gauge (thou) | tuft | layer | attempts | reason |\n|---|---:|---:|---:|---:|---:|---|");
-        for c in failed.iter().take(MAX_FAILED_LISTED) {
-            let (speed, gauge) =
-                run.points.get(c.point as usize).map_or((f64::NAN, f64::NAN), |p| (p.speed_rpm, p.gauge_thou));
-            let reason = c.failure.as_deref().unwrap_or("(no reason given)").replace('|', "\\|").replace('\n', " ");
-            let _ = writeln!(
-                out,
-                "| `{}` | {speed} | {gauge} | {} | {} | {} | {reason} |",
-                c.key, c.tuft, c.layer, c.attempts
-            );
-        }
-        if failed.len() > MAX_FAILED_LISTED {
-            let _ = writeln!(out, "\n… and {} more: see `{}`.", failed.len() - MAX_FAILED_LISTED, files::CASES_CSV);
-        }
-        out.push('\n');
+        case_table(&mut out, run, &failed, "reason", |c| {
+            c.failure.as_deref().unwrap_or("(no reason given)").to_owned()
+        });
+    }
+    let broken: Vec<&CaseRow> = done.iter().copied().filter(|c| c.is_broken()).collect();
+    if broken.is_empty() {
+        let _ = writeln!(out, "Every finished case held the invariants.\n");
+    } else {
+        let _ = writeln!(
+            out,
+            "Cases that broke an invariant ({}; done, and counted in W; replay one with `tuftsweep case --speed S \
+             --gauge G --tuft T --layer L`):\n",
+            broken.len()
+        );
+        case_table(&mut out, run, &broken, "broken", |c| c.broken.clone());
     }
 
     let _ = writeln!(out, "## Time per case\n\nSeconds per case (the last attempt).\n");

@@ -4,13 +4,14 @@
 use super::{fmt_opt, PointSummary};
 
 /// The columns of `summary.csv`.
-pub(super) const HEADER: [&str; 11] = [
+pub(super) const HEADER: [&str; 12] = [
     "speed_rpm",
     "gauge_thou",
     "series",
     "cases",
     "failed",
     "carded",
+    "broken",
     "mean_w",
     "sd_w",
     "se_w",
@@ -30,6 +31,7 @@ pub(super) fn render(points: &[PointSummary]) -> anyhow::Result<Vec<u8>> {
             p.cases.to_string(),
             p.failed.to_string(),
             p.carded.to_string(),
+            p.broken.to_string(),
             fmt_opt(p.w.mean),
             fmt_opt(p.w.sd),
             fmt_opt(p.w.se),

@@ -9,7 +9,8 @@ use super::*;
 /// Four points: a speed series (500, 600, 700 rpm at 8 thou) and a gauge series (8, 12 thou at
 /// 700 rpm), sharing 700 rpm / 8 thou. Two tufts × two layers per point; one case of the last
 /// point failed. W per point, in case order (tuft 0 layer 0, t0 l1, t1 l0, t1 l1):
-/// P0 10 20 30 40; P1 30 30 40 40; P2 40 50 50 60; P3 5 (failed) 7 9.
+/// P0 10 20 30 40; P1 30 30 40 40; P2 40 50 50 60; P3 5 (failed) 7 9. The last case of P1 broke
+/// the grip invariant.
 fn made_up() -> RunResults {
     let points = vec![
         PointInfo { speed_rpm: 500.0, gauge_thou: 8.0, series: vec!["speed".into()] },
@@ -42,6 +43,9 @@ fn made_up() -> RunResults {
                 not_converged: 0,
                 worst_error: 1e-9 * (i + 1) as f64,
                 penetration: 1e-4,
+                grip_error: if p == 1 && i == 3 { 0.0102 } else { 1e-4 },
+                card_error: 2e-3,
+                broken: if p == 1 && i == 3 { "gripped point 0.0102 mm off".into() } else { String::new() },
             });
         }
     }
@@ -71,7 +75,9 @@ fn summary_rows_equal_hand_computed_values() {
     assert_eq!(points.len(), 4);
     // P0: mean 25, s² = (225 + 25 + 25 + 225)/3, se = s/2, t_{0.975,3} = 3.182446305284263.
     let p0 = &points[0];
-    assert_eq!((p0.cases, p0.failed, p0.carded), (4, 0, 2));
+    assert_eq!((p0.cases, p0.failed, p0.carded, p0.broken), (4, 0, 2, 0));
+    // P1: the broken case is counted, and kept in W.
+    assert_eq!((points[1].broken, points[1].w.n, points[1].w.mean), (1, 4, Some(35.0)));
     assert_eq!(p0.w.mean, Some(25.0));
     let sd = (500.0_f64 / 3.0).sqrt();
     assert!(close(p0.w.sd.expect("n = 4"), sd));
@@ -132,16 +138,17 @@ fn summary_csv_rows_hold_the_statistics() {
     write_all(dir.path(), &made_up()).expect("written");
     let text = read(dir.path(), files::SUMMARY_CSV);
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines[0], "speed_rpm,gauge_thou,series,cases,failed,carded,mean_w,sd_w,se_w,ci95_low,ci95_high");
+    assert_eq!(lines[0], "speed_rpm,gauge_thou,series,cases,failed,carded,broken,mean_w,sd_w,se_w,ci95_low,ci95_high");
     assert_eq!(lines.len(), 5);
-    assert!(lines[1].starts_with("500,8,speed,4,0,2,25,"), "{}", lines[1]);
-    assert!(lines[3].starts_with("700,8,speed;gauge,4,0,2,50,"), "{}", lines[3]);
-    assert!(lines[4].starts_with("700,12,gauge,4,1,1,7,2,"), "{}", lines[4]);
+    assert!(lines[1].starts_with("500,8,speed,4,0,2,0,25,"), "{}", lines[1]);
+    assert!(lines[2].starts_with("600,8,speed,4,0,2,1,35,"), "{}", lines[2]);
+    assert!(lines[3].starts_with("700,8,speed;gauge,4,0,2,0,50,"), "{}", lines[3]);
+    assert!(lines[4].starts_with("700,12,gauge,4,1,1,0,7,2,"), "{}", lines[4]);
     // Every float round-trips exactly to the in-memory value.
     let points = summarise(&made_up()).expect("valid");
     let fields: Vec<&str> = lines[4].split(',').collect();
-    assert_eq!(fields[8].parse::<f64>().ok(), points[3].w.se);
-    assert_eq!(fields[10].parse::<f64>().ok(), points[3].w.ci95_high);
+    assert_eq!(fields[9].parse::<f64>().ok(), points[3].w.se);
+    assert_eq!(fields[11].parse::<f64>().ok(), points[3].w.ci95_high);
 }
 
 #[test]
@@ -162,6 +169,8 @@ fn cases_csv_has_one_row_per_case_and_quotes_the_failure() {
     assert_eq!(&rows[0][col("key")], "0000000000001000");
     assert_eq!(&rows[0][col("speed_rpm")], "500");
     assert_eq!(&rows[5][col("w_percent")], "30");
+    assert_eq!((&rows[7][col("broken")], &rows[7][col("grip_error_mm")]), ("gripped point 0.0102 mm off", "0.0102"));
+    assert_eq!(&rows[6][col("broken")], "", "a case that held the invariants");
 }
 
 #[test]
@@ -171,6 +180,7 @@ fn summary_json_holds_points_and_layer_curves() {
     let v: serde_json::Value = serde_json::from_str(&read(dir.path(), files::SUMMARY_JSON)).expect("JSON");
     let p3 = &v["points"][3];
     assert_eq!(p3["failed"], 1);
+    assert_eq!((&v["points"][1]["broken"], &p3["broken"]), (&serde_json::json!(1), &serde_json::json!(0)));
     assert_eq!(p3["mean_w"], 7.0);
     assert_eq!(p3["layers"], serde_json::json!([[0, 6.0, 2], [1, 9.0, 1]]));
     assert!(v.get("measured").is_none(), "no measured data given");
@@ -325,12 +335,14 @@ fn report_md_has_every_section() {
         "# made-up.toml",
         "16 cases at 4 points: 15 done, 1 failed",
         "```toml\n[sweep]\ntufts = 2\n```",
-        "| 700 | 12 | gauge | 4 | 1 | 1 | 7.000 | 2.000 |",
+        "| 700 | 12 | gauge | 4 | 1 | 1 | 0 | 7.000 | 2.000 |",
         "![W against speed](w_vs_speed.svg)",
         "Worst LCP error per finished case: min 1.00e-9, median 3.00e-9",
         "160 LCP solves: 4 answered by a fall-back, 0 not converged",
         "| `0000000000004001` | 700 | 12 | 0 | 1 | 3 | panic: index out of bounds, at \"x\" |",
         "| carded | 7 |",
+        "Cases that broke an invariant (1; done, and counted in W;",
+        "| `0000000000002003` | 600 | 8 | 1 | 1 | 1 | gripped point 0.0102 mm off |",
     ] {
         assert!(md.contains(needle), "missing {needle:?} in\n{md}");
     }

@@ -65,6 +65,9 @@ pub fn record(case: &CasePlan, o: &CaseOutcome, worker: u32, attempts: u32) -> C
         not_converged: o.not_converged,
         worst_error: o.worst_error,
         penetration: o.penetration,
+        grip_error: o.grip_error,
+        card_error: o.card_error,
+        broken: o.broken.as_str().to_owned(),
     }
 }
 
@@ -77,6 +80,9 @@ impl Sink for JournalSink<'_> {
         let r = record(case, outcome, worker, attempts);
         if r.status == CaseStatus::Failed {
             tracing::warn!(key = %r.key, attempts, failure = r.failure.as_deref().unwrap_or(""), "case failed");
+        } else if !r.broken.is_empty() {
+            let (tuft, layer) = (r.tuft, r.layer);
+            tracing::warn!(key = %r.key, point = r.point, tuft, layer, broken = %r.broken, "case broke an invariant");
         }
         self.uncommitted.push(r);
         Ok(())
@@ -144,5 +150,8 @@ fn row(r: &CaseRecord) -> CaseRow {
         not_converged: r.not_converged,
         worst_error: r.worst_error,
         penetration: r.penetration,
+        grip_error: r.grip_error,
+        card_error: r.card_error,
+        broken: r.broken.clone(),
     }
 }

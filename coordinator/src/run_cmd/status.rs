@@ -7,7 +7,7 @@ use shared::sweep::{CaseStatus, RunDir};
 
 use super::{bad, LOCK_FILE};
 
-/// Prints done / total, failures, carded cases, time per case and whether a coordinator holds
+/// Prints done / total, failures, carded cases, cases that broke an invariant, time per case and whether a coordinator holds
 /// the folder now.
 pub fn status(dir: &Path) -> anyhow::Result<()> {
     let run = RunDir::open(dir).map_err(|e| bad(e.to_string()))?;
@@ -16,6 +16,7 @@ pub fn status(dir: &Path) -> anyhow::Result<()> {
     let done = finished.len();
     let failed = finished.values().filter(|r| r.status == CaseStatus::Failed).count();
     let carded = finished.values().filter(|r| r.carded).count();
+    let broken = finished.values().filter(|r| !r.broken.is_empty()).count();
     let seconds: f64 = finished.values().map(|r| r.seconds).sum();
     let per_case = if done > 0 { seconds / done as f64 } else { 0.0 };
     let running = match std::fs::OpenOptions::new().write(true).open(dir.join(LOCK_FILE)) {
@@ -31,7 +32,7 @@ pub fn status(dir: &Path) -> anyhow::Result<()> {
     writeln!(out, "state            {}", if running { "running" } else { "not running" })?;
     writeln!(
         out,
-        "cases            {done} / {total} done ({:.1} %), {failed} failed, {carded} carded",
+        "cases            {done} / {total} done ({:.1} %), {failed} failed, {carded} carded, {broken} broke an invariant",
         100.0 * done as f64 / total.max(1) as f64
     )?;
     writeln!(out, "time per case    {per_case:.3} s of one core (mean over the journal)")?;

@@ -32,4 +32,5 @@ pub use wire::{
 
 /// The version of this protocol; the coordinator rejects a worker whose hello carries another.
 /// Version 2: assignments and outcomes travel in batches ([`TaskBatch`], [`OutcomeBatch`]).
-pub const PROTOCOL_VERSION: u32 = 2;
+/// Version 3: an outcome carries the grip and card errors and the invariants it broke.
+pub const PROTOCOL_VERSION: u32 = 3;

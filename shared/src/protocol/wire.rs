@@ -218,6 +218,10 @@ pub struct CaseOutcome {
     pub worst_error: f64,
     /// Deepest contact overlap, fraction of the fibre diameter.
     pub penetration: f64,
+    /// Largest distance of a gripped point from the feed's path, mm.
+    pub grip_error: f64,
+    /// Largest distance of a carded point from its tooth's path, mm.
+    pub card_error: f64,
     /// The status code (see [`CaseOutcome::status`]).
     pub status: u32,
     /// The [`Reason`] code (see [`reason_code`]; 0 when failed).
@@ -228,11 +232,15 @@ pub struct CaseOutcome {
     pub carded: bool,
     /// Why the case failed (empty when done).
     pub failure: FailureText,
+    /// The invariants a case that ran broke, `; `-separated (empty when they held): the case
+    /// stays done and in W, but is reported.
+    pub broken: FailureText,
 }
 
 impl CaseOutcome {
-    /// The outcome of a case that ran.
-    pub fn from_result(key: u64, r: &CaseResult, seconds: f64) -> Self {
+    /// The outcome of a case that ran, its invariants judged with the point's tooth tip radius
+    /// `tip_radius` (mm; see [`crate::sim::stats::Invariants::violations`]).
+    pub fn from_result(key: u64, r: &CaseResult, seconds: f64, tip_radius: f64) -> Self {
         Self {
             key,
             w_percent: r.w_percent,
@@ -244,11 +252,14 @@ impl CaseOutcome {
             not_converged: r.solver.not_converged,
             worst_error: r.solver.worst_error,
             penetration: r.invariants.penetration,
+            grip_error: r.invariants.grip_position_error,
+            card_error: r.invariants.card_position_error,
             status: CaseStatus::Done.code(),
             reason: reason_code(r.reason),
             substeps: r.substeps,
             carded: r.carded,
             failure: FailureText::default(),
+            broken: FailureText::new(&r.invariants.violations(tip_radius).join("; ")),
         }
     }
 

@@ -62,6 +62,13 @@ pub struct CaseRecord {
     pub worst_error: f64,
     /// Deepest contact overlap, as a fraction of the fibre diameter.
     pub penetration: f64,
+    /// Largest distance of a gripped point from the feed's path, mm.
+    pub grip_error: f64,
+    /// Largest distance of a carded point from its tooth's path, mm.
+    pub card_error: f64,
+    /// The invariants the case broke, `; `-separated (empty when they held, and when failed).
+    /// Such a case is done and counted in W, and reported as broken.
+    pub broken: String,
 }
 
 /// A reason's name, as `CaseResult`'s serde writes it.
@@ -75,8 +82,9 @@ pub fn reason_name(r: Reason) -> &'static str {
 }
 
 impl CaseRecord {
-    /// The record of a case that ran, after `attempts` attempts, on worker `worker`.
-    pub fn from_result(case: &CasePlan, r: &CaseResult, attempts: u32, worker: u32) -> Self {
+    /// The record of a case that ran, after `attempts` attempts, on worker `worker`, its
+    /// invariants judged with the point's tooth tip radius `tip_radius` (mm).
+    pub fn from_result(case: &CasePlan, r: &CaseResult, attempts: u32, worker: u32, tip_radius: f64) -> Self {
         let s = &r.solver;
         Self {
             key: case.key,
@@ -99,6 +107,9 @@ impl CaseRecord {
             not_converged: s.not_converged,
             worst_error: s.worst_error,
             penetration: r.invariants.penetration,
+            grip_error: r.invariants.grip_position_error,
+            card_error: r.invariants.card_position_error,
+            broken: r.invariants.violations(tip_radius).join("; "),
         }
     }
 
@@ -125,6 +136,9 @@ impl CaseRecord {
             not_converged: 0,
             worst_error: 0.0,
             penetration: 0.0,
+            grip_error: 0.0,
+            card_error: 0.0,
+            broken: String::new(),
         }
     }
 }
@@ -154,7 +168,12 @@ mod tests {
                 worst_error: 2e-5,
                 ..SolverStats::default()
             },
-            invariants: Invariants { penetration: 0.02, ..Invariants::default() },
+            invariants: Invariants {
+                penetration: 0.02,
+                grip_position_error: 0.0102,
+                card_position_error: 0.004,
+                ..Invariants::default()
+            },
             stages: StageTimes::default(),
             seconds: 1.25,
             frames: Vec::new(),
@@ -165,20 +184,27 @@ mod tests {
 
     #[test]
     fn a_record_keeps_the_result_and_the_solver_statistics() {
-        let r = CaseRecord::from_result(&CASE, &result(), 2, 5);
+        let r = CaseRecord::from_result(&CASE, &result(), 2, 5, 0.02);
         assert_eq!((r.key, r.point, r.tuft, r.layer, r.attempts, r.worker), (CaseKey(0xfeed), 3, 2, 40, 2, 5));
         assert_eq!((r.status, r.failure.as_deref(), r.w_percent, r.carded), (CaseStatus::Done, None, 37.5, true));
         assert_eq!((r.reason.as_str(), r.seconds, r.substeps), ("all_columns", 1.25, 48));
         assert_eq!((r.solves, r.newton_iterations, r.pgs_sweeps, r.fallbacks, r.not_converged), (90, 12, 3000, 2, 1));
-        assert_eq!((r.worst_error, r.penetration), (2e-5, 0.02));
+        assert_eq!((r.worst_error, r.penetration, r.grip_error, r.card_error), (2e-5, 0.02, 0.0102, 0.004));
+        assert_eq!(r.broken, "gripped point 0.0102 mm off", "a grip 10.2 µm off breaks the 5 µm invariant");
+        let small_tip = CaseRecord::from_result(&CASE, &result(), 2, 5, 0.003);
+        assert_eq!(
+            small_tip.broken, "gripped point 0.0102 mm off; carded point 0.0040 mm off",
+            "a 3 µm tip does not hold a point 4 µm off"
+        );
     }
 
     #[test]
     fn records_round_trip_through_bincode() {
         let config = bincode::config::standard();
-        for r in
-            [CaseRecord::from_result(&CASE, &result(), 1, 0), CaseRecord::failed(&CASE, "panicked: boom".into(), 3, 1)]
-        {
+        for r in [
+            CaseRecord::from_result(&CASE, &result(), 1, 0, 0.02),
+            CaseRecord::failed(&CASE, "panicked: boom".into(), 3, 1),
+        ] {
             let bytes = bincode::serde::encode_to_vec(&r, config).unwrap();
             let (back, used): (CaseRecord, usize) = bincode::serde::decode_from_slice(&bytes, config).unwrap();
             assert_eq!(used, bytes.len());

@@ -28,14 +28,17 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 /// The journal's file name.
 pub const JOURNAL_FILE: &str = "journal.bin";
 
-/// The manifest's format version.
-const MANIFEST_FORMAT: u32 = 1;
+/// The format version of the manifest and of the journal's records ([`CaseRecord`]): 2 since the
+/// records carry the grip and card errors and the invariants a case broke. The journal is
+/// bincode, which cannot skip or default a field, so a folder of another format is refused
+/// before its journal is read.
+const MANIFEST_FORMAT: u32 = 2;
 
 /// What a run folder holds, as `DIR/manifest.json`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Manifest {
-    /// The manifest's format version (1).
+    /// The format version of the manifest and the journal's records (2).
     pub format: u32,
     /// [`SweepPlan::config_hash`], 16 hex digits.
     pub config_hash: String,
@@ -222,10 +225,17 @@ fn manifest_json(m: &Manifest) -> String {
 fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join(MANIFEST_FILE);
     let text = fs::read_to_string(&path).map_err(io_error(&path, "read"))?;
-    serde_json::from_str(&text).map_err(|e| SweepError::NotARunDir {
-        dir: dir.to_path_buf(),
-        problem: format!("its {MANIFEST_FILE} is not a tuftsweep manifest ({e})"),
-    })
+    let not_a_run = |problem: String| SweepError::NotARunDir { dir: dir.to_path_buf(), problem };
+    let manifest: Manifest = serde_json::from_str(&text)
+        .map_err(|e| not_a_run(format!("its {MANIFEST_FILE} is not a tuftsweep manifest ({e})")))?;
+    if manifest.format != MANIFEST_FORMAT {
+        return Err(not_a_run(format!(
+            "its {MANIFEST_FILE} has format {}, by tuftsweep {}: expected format {MANIFEST_FORMAT}, whose journal \
+             records this tuftsweep reads (an older folder's results stay readable by the tuftsweep that wrote it)",
+            manifest.format, manifest.tuftsweep_version
+        )));
+    }
+    Ok(manifest)
 }
 
 #[cfg(test)]
@@ -307,8 +317,15 @@ mod tests {
     fn folders_that_are_not_runs_are_refused_untouched() {
         let tmp = tempfile::tempdir().unwrap();
         let (plan, text) = small(4);
-        let cases: [(&str, &[u8]); 3] =
-            [(SPEC_FILE, b"[grid]\n"), (JOURNAL_FILE, b"tsjrnl01"), (MANIFEST_FILE, b"{\"not\": \"ours\"}")];
+        let manifest = RunDir::prepare(&tmp.path().join("ours"), &plan, &text).unwrap().manifest().clone();
+        // An older tuftsweep's folder of this very sweep: its journal's records are of another form.
+        let format_1 = manifest_json(&Manifest { format: 1, ..manifest });
+        let cases: [(&str, &[u8]); 4] = [
+            (SPEC_FILE, b"[grid]\n"),
+            (JOURNAL_FILE, b"tsjrnl01"),
+            (MANIFEST_FILE, b"{\"not\": \"ours\"}"),
+            (MANIFEST_FILE, format_1.as_bytes()),
+        ];
         for (i, (name, bytes)) in cases.iter().enumerate() {
             let dir = tmp.path().join(format!("d{i}"));
             fs::create_dir(&dir).unwrap();
@@ -318,6 +335,7 @@ mod tests {
             let e = RunDir::prepare(&dir, &plan, &text).unwrap_err();
             assert!(matches!(e, SweepError::NotARunDir { .. }), "{name}: {e}");
             assert!(e.to_string().contains(name), "{e}");
+            assert_eq!(i == 3, e.to_string().contains("has format 1, by tuftsweep"), "{e}");
             assert_eq!(snapshot(&dir), before, "{name}");
         }
     }
