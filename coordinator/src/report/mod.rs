@@ -11,8 +11,6 @@
 //! Every file is written atomically (a temporary file in the same directory, then a rename), so
 //! a crash leaves either the old file or the new one.
 
-// Until `tuftsweep run` calls `write_all` (issue 4, being wired), only the tests use this module.
-
 mod aggregate;
 mod atomic;
 mod cases_csv;
@@ -28,7 +26,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-// The API `tuftsweep run` uses (unused in the binary until it is wired).
+// The API `tuftsweep run` uses.
 pub use aggregate::{summarise, PointSummary};
 pub use measured::{compare, read_measured, Axis, Comparison};
 
