@@ -239,7 +239,7 @@ pub struct CaseOutcome {
 
 impl CaseOutcome {
     /// The outcome of a case that ran, its invariants judged with the point's tooth tip radius
-    /// `tip_radius` (mm; see [`crate::sim::stats::Invariants::violations`]).
+    /// `tip_radius` (mm; see [`crate::sim::stats::Invariants::broken`]).
     pub fn from_result(key: u64, r: &CaseResult, seconds: f64, tip_radius: f64) -> Self {
         Self {
             key,
@@ -259,7 +259,7 @@ impl CaseOutcome {
             substeps: r.substeps,
             carded: r.carded,
             failure: FailureText::default(),
-            broken: FailureText::new(&r.invariants.violations(tip_radius).join("; ")),
+            broken: FailureText::new(&r.invariants.broken(tip_radius)),
         }
     }
 

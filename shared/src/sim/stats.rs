@@ -95,6 +95,12 @@ impl Invariants {
         ];
         checks.into_iter().filter(|c| c.0).map(|c| c.1).collect()
     }
+
+    /// [`Self::violations`] as one line, `; `-separated (empty when every invariant holds): what
+    /// a sweep's outcome and journal record keep.
+    pub fn broken(&self, tip_radius: f64) -> String {
+        self.violations(tip_radius).join("; ")
+    }
 }
 
 /// Seconds spent in each stage.

@@ -109,7 +109,7 @@ impl CaseRecord {
             penetration: r.invariants.penetration,
             grip_error: r.invariants.grip_position_error,
             card_error: r.invariants.card_position_error,
-            broken: r.invariants.violations(tip_radius).join("; "),
+            broken: r.invariants.broken(tip_radius),
         }
     }
 
