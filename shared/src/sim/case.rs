@@ -67,6 +67,9 @@ pub struct CaseResult {
     pub tooth_columns: u32,
     /// Steps run (sub-steps, and the parts of those split because the scene moved fast).
     pub substeps: u32,
+    /// Of those, steps taken again, split finer: a segment turned too far, or the step left too
+    /// deep a new overlap ([`super::scene::NEW_OVERLAP_RETRY`]).
+    pub retried_steps: u32,
     /// Fibres outside the largest assembly at the end.
     pub fibres_withdrawn: u32,
     /// Fibres hooked by a tooth.
@@ -172,6 +175,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
             gripping_distance_mm: lx,
             tooth_columns: 0,
             substeps: 0,
+            retried_steps: 0,
             fibres_withdrawn: withdrawn,
             fibres_carded: 0,
             solver: SolverStats::default(),
@@ -257,6 +261,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
         gripping_distance_mm: Some(lx),
         tooth_columns: columns,
         substeps: scene.steps,
+        retried_steps: scene.retried,
         fibres_withdrawn: withdrawn,
         fibres_carded: scene.ever_carded.iter().filter(|&&c| c).count() as u32,
         solver: scene.solver,

@@ -145,14 +145,14 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
 }
 
 /// A whole case (200-fibre tuft, layer `layer`) at a hard setting: it must be carded, with no
-/// NaN, every solve converged and every invariant held. Returns W.
-fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> f64 {
+/// NaN, every solve converged and every invariant held.
+fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> super::CaseResult {
     let tuft = crate::tuft::for_case(cfg, 0).expect("the tuft is made");
     let r = super::run_case(cfg, &tuft, layer, false);
     let (v, i) = (&r.solver, &r.invariants);
     println!(
         "{name}: W {:.1} %, {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
-         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}",
+         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}; {} steps taken again",
         r.w_percent,
         r.tooth_columns,
         r.substeps,
@@ -164,14 +164,15 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> f64 {
         v.worst_error,
         i.penetration,
         i.joint_separation,
-        i.cone_excess
+        i.cone_excess,
+        r.retried_steps
     );
     assert!(r.carded && r.fibres_carded > 0, "{name}: nothing was carded");
     assert!(!i.non_finite && r.w_percent.is_finite(), "{name}: {i:?}");
     assert_eq!(v.not_converged, 0, "{name}: {v:?}");
     let broken = i.violations(cfg.machine.tip_radius_mm);
     assert!(broken.is_empty(), "{name}: {broken:?}");
-    r.w_percent
+    r
 }
 
 /// A dense tuft: the default 200 fibres in a box of 4.3 × 0.3 × 0.3 mm, a volume fraction
@@ -197,6 +198,20 @@ fn the_fastest_taker_in_at_the_smallest_gauge() {
     let mut cfg = crate::config::CaseConfig::default();
     (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (1200.0, 8.0);
     whole_case("1200 rpm, 8 thou", &cfg, 50);
+}
+
+/// A fibre hooked beside two others it crosses (800 rpm, 8 thou, tuft 0, layer 15): the rows
+/// predicted every gap of the step to stay 0, but the closest points slid across segments that
+/// turned, and the step left fibres 31 and 84 0.19 d_f deep (0.108 d_f after the projection, which
+/// translates whole fibres and could not undo a three-fibre weave). That step must be taken again,
+/// split finer, and the case end within the 0.1 d_f overlap invariant.
+#[test]
+fn a_step_that_leaves_a_deep_new_overlap_is_taken_again_finer() {
+    let mut cfg = crate::config::CaseConfig::default();
+    (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (800.0, 8.0);
+    let r = whole_case("800 rpm, 8 thou, layer 15", &cfg, 15);
+    assert!(r.retried_steps > 0, "no step was taken again");
+    assert!(r.invariants.penetration < 0.05, "overlap {} d_f", r.invariants.penetration);
 }
 
 /// Fibres with their physical axial inertia (I∥/I⊥ ≈ 2e-4, MODEL.md §10, where MuJoCo blew up

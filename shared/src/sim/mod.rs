@@ -6,6 +6,7 @@
 //! - `assemble` — contact rows and the Stewart–Trinkle LCP (MODEL.md §7);
 //! - `contact_pgs` — block PGS on that LCP without assembling it (fibre velocities kept instead);
 //! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate;
+//! - `projection` — the contact post-stabilisation, and the new overlap a step left (its error);
 //! - `case` — one case end to end, W, and the cases that need no dynamics;
 //! - `stats` — solver statistics, invariants, stage times.
 
@@ -13,6 +14,7 @@ pub mod assemble;
 pub mod case;
 pub mod chain;
 pub mod contact_pgs;
+pub mod projection;
 pub mod roles;
 pub mod scene;
 pub mod stats;
@@ -23,7 +25,7 @@ pub use case::{below_gauge, run_case, CaseResult, Frame, Reason};
 /// The version of the model: bump it whenever a change of the physics or the numerics changes a
 /// case's results. It enters every case key and a sweep's configuration hash, so results of an
 /// earlier model are never mistaken for this one's (a run folder of an older model is refused).
-pub const MODEL_VERSION: u32 = 4;
+pub const MODEL_VERSION: u32 = 5;
 #[cfg(test)]
 mod hard_tests;
 #[cfg(test)]

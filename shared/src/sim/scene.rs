@@ -23,6 +23,7 @@ use super::chain::{
     ChainDynamics, SegmentInertia, SegmentState,
 };
 use super::contact_pgs;
+use super::projection::{project_contacts, ContactKey, Looked};
 use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
@@ -107,19 +108,17 @@ pub struct Scene {
     /// The current step's contact margin, mm.
     margin: f64,
     /// The contacts the current step looked at (its candidates within the margin, in the LCP or
-    /// not): the contact post-stabilisation keeps all of their segment pairs apart.
-    pairs: Vec<ContactKey>,
+    /// not), with their gaps: the contact post-stabilisation keeps all of their segment pairs
+    /// apart, and reports how much deeper than they started the step left them.
+    pairs: Vec<Looked>,
     /// The near segment pairs, kept across steps (detection's broad phase).
     near: NearList,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
-    /// Steps taken again, split finer, because the solve made a segment turn too far.
+    /// Steps taken again, split finer, because the solve made a segment turn too far or the step
+    /// left a new overlap deeper than [`NEW_OVERLAP_RETRY`].
     pub retried: u32,
 }
-
-/// A contact's identity across steps: fibre, segment, fibre, segment, and which contact of the
-/// segment pair ([`ContactRows::point`]).
-type ContactKey = [usize; 5];
 
 /// Nearly parallel segments, sin θ at most this, touch along a line: besides the contact at their
 /// closest points they get one at each end of the stretch where they face each other, when that
@@ -136,9 +135,11 @@ const LINE_CONTACT_SPACING: f64 = 0.25;
 /// Still a limit, so that an error is not closed at error / h in a finely split step.
 const GRIP_CORRECTION_SPEEDS: f64 = 4.0;
 
-/// Gauss–Seidel passes at most of the contact post-stabilisation (it stops once no pair is
-/// deeper than allowed).
-const CONTACT_PROJECTION_PASSES: usize = 16;
+/// A step that leaves a pair overlapping deeper than this (fraction of d_f, beyond the allowed
+/// overlap and the depth the pair started at) is taken again, split finer, once a sub-step [R:
+/// half the invariant's 0.1 d_f]. The error is second order in the step ([`super::projection`]),
+/// so splitting by the square root of the excess brings it under.
+pub const NEW_OVERLAP_RETRY: f64 = 0.05;
 
 /// How far beyond the contact distance (2 r + margin) the near list looks when it is built: a
 /// segment is looked for anew once it has moved (factor − 1) / 2 of that distance.
@@ -197,8 +198,11 @@ impl Scene {
         let mut k = (by_rotation.ceil() as u32).clamp(1, max_splits);
         let (h_sub, max_rotation) = (p.h, p.max_rotation);
         let mut done = 0.0;
+        let retry_depth = NEW_OVERLAP_RETRY * 2.0 * self.params.radius;
+        let mut retried_for_overlap = false;
         // A step that the solve itself set spinning faster than twice the limit (a fibre jerked by
-        // a tooth) is taken again, split finer, from the saved state.
+        // a tooth), or that left too deep a new overlap, is taken again, split finer, from the
+        // saved state.
         while done < h_sub * (1.0 - 1e-9) {
             self.h = (h_sub / f64::from(k)).min(h_sub - done);
             // Pairs are looked at within the margin (per sub-step, so scaled to this step),
@@ -209,12 +213,28 @@ impl Scene {
             let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
             // (`pairs` is rebuilt by every step.)
             let (time, invariants, solver) = (self.time, self.invariants, self.solver);
-            let turned = self.step_once();
-            if turned > 2.0 * max_rotation && k < max_splits {
+            let (turned, new_overlap) = self.step_once();
+            let by_turn = turned > 2.0 * max_rotation;
+            let by_overlap = new_overlap > retry_depth && !retried_for_overlap;
+            if (by_turn || by_overlap) && k < max_splits {
                 (self.fibres, self.roles, self.warm, self.ever_carded) = saved;
                 (self.time, self.invariants, self.solver) = (time, invariants, solver);
                 self.retried += 1;
-                k = ((f64::from(k) * turned / max_rotation).ceil() as u32).clamp(k + 1, max_splits);
+                let mut finer = 1.0_f64;
+                if by_turn {
+                    finer = turned / max_rotation;
+                }
+                if by_overlap {
+                    tracing::debug!(
+                        step = self.steps,
+                        new_overlap_df = new_overlap / (2.0 * self.params.radius),
+                        k,
+                        "step taken again: new overlap"
+                    );
+                    retried_for_overlap = true;
+                    finer = finer.max((new_overlap / retry_depth).sqrt());
+                }
+                k = ((f64::from(k) * finer).ceil() as u32).clamp(k + 1, max_splits);
                 continue;
             }
             done += self.h;
@@ -233,8 +253,9 @@ impl Scene {
         .fold(0.0, f64::max)
     }
 
-    /// One step of length `self.h`; returns the largest rotation of a segment in it, rad.
-    fn step_once(&mut self) -> f64 {
+    /// One step of length `self.h`; returns the largest rotation of a segment in it, rad, and the
+    /// worst new overlap it left before the contact post-stabilisation, mm.
+    fn step_once(&mut self) -> (f64, f64) {
         self.steps += 1;
         let mut clock = Instant::now();
         self.classify();
@@ -253,9 +274,12 @@ impl Scene {
             .fold(0.0, f64::max)
             * self.h;
         self.integrate(&nu);
-        self.project_contacts();
+        let kinematic: Vec<bool> = self.roles.iter().map(Role::kinematic).collect();
+        let p = &self.params;
+        let new_overlap =
+            project_contacts(&mut self.fibres, &kinematic, &self.pairs, p.radius, p.allowed_overlap, p.inertia.length);
         self.times.integrate += lap(&mut clock);
-        turned
+        (turned, new_overlap)
     }
 
     /// Roles at the start of the sub-step, then hooking by the teeth's paths over it.
@@ -314,7 +338,7 @@ impl Scene {
     fn withdraw(&mut self) {
         let l = self.params.inertia.length;
         let mut near = vec![false; self.fibres.len()];
-        for k in &self.pairs {
+        for Looked { key: k, .. } in &self.pairs {
             let (a, b) = (k[0], k[2]);
             near[a] |= !self.roles[b].kinematic() || matches!(self.roles[b], Role::Withdrawn(_));
             near[b] |= !self.roles[a].kinematic() || matches!(self.roles[a], Role::Withdrawn(_));
@@ -464,7 +488,7 @@ impl Scene {
                 let k = [fi, si.index as usize, fj, sj.index as usize, 0];
                 tracing::debug!(
                     step = self.steps, time = self.time, fi, fj, si = si.index, sj = sj.index,
-                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.contains(&k),
+                    depth = -gap / (2.0 * p.radius), in_pairs = self.pairs.iter().any(|p| p.key == k),
                     roles = ?(self.roles[fi].name(), self.roles[fj].name()), "deep overlap"
                 );
             }
@@ -599,7 +623,7 @@ impl Scene {
             .filter(|&c| active[c] && z[c].iter().any(|&v| v > 0.0))
             .map(|c| (key(&cands[c]), z[c].clone()))
             .collect();
-        self.pairs = cands.iter().map(key).collect();
+        self.pairs = cands.iter().map(|c| Looked { key: key(c), gap: c.gap }).collect();
         nu
     }
 
@@ -654,59 +678,6 @@ impl Scene {
             r.stages = prior;
         }
         r
-    }
-
-    /// Contact post-stabilisation [C: the position projection of Cline & Pai 2003, as for the
-    /// joints]: a pair the step looked at, in its LCP or not, left overlapping deeper than
-    /// `allowed_overlap` (the linearised rows miss the curved paths of turning segments and the
-    /// joints' projection; a pair predicted to stay just apart can so end overlapping) is pushed apart by rigid
-    /// translations of its fibres along the normal, the held side not moving; a few Gauss–Seidel
-    /// passes. Velocities are not touched, so no momentum is injected.
-    fn project_contacts(&mut self) {
-        let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
-        // Clumps of carded fibres at one tooth need more than a few passes (4 left 0.13–0.20 d_f).
-        // After the first pass, a pair can only have changed if one of its fibres was pushed since
-        // its last look (in the pass before, or earlier in this one): the others are skipped, which
-        // gives the same pushes in the same order.
-        let mut before = vec![true; self.fibres.len()];
-        let mut pushed = vec![false; self.fibres.len()];
-        for _ in 0..CONTACT_PROJECTION_PASSES {
-            let mut any = false;
-            for &[fi, si, fj, sj, point] in &self.pairs {
-                if point != 0 || !(before[fi] || before[fj] || pushed[fi] || pushed[fj]) {
-                    continue;
-                }
-                let (a0, a1) = self.fibres[fi][si].ends(l);
-                let (b0, b1) = self.fibres[fj][sj].ends(l);
-                let (cp, gap) = capsule_gap(a0, a1, b0, b1, r, r);
-                if gap >= -allowed || fi == fj {
-                    continue;
-                }
-                let n = contact_normal(a0, a1, b0, b1, &cp);
-                let (wi, wj) = (
-                    f64::from(u8::from(!self.roles[fi].kinematic())),
-                    f64::from(u8::from(!self.roles[fj].kinematic())),
-                );
-                if wi + wj == 0.0 {
-                    continue;
-                }
-                let push = (-allowed - gap) * 1.0001;
-                for s in &mut self.fibres[fi] {
-                    s.centre -= n * push * wi / (wi + wj);
-                }
-                for s in &mut self.fibres[fj] {
-                    s.centre += n * push * wj / (wi + wj);
-                }
-                pushed[fi] |= wi > 0.0;
-                pushed[fj] |= wj > 0.0;
-                any = true;
-            }
-            if !any {
-                break;
-            }
-            std::mem::swap(&mut before, &mut pushed);
-            pushed.iter_mut().for_each(|b| *b = false);
-        }
     }
 
     /// New velocities, then positions and the joints' post-stabilisation; checks the anchors

@@ -157,6 +157,7 @@ mod tests {
             gripping_distance_mm: Some(3.1),
             tooth_columns: 6,
             substeps: 48,
+            retried_steps: 3,
             fibres_withdrawn: 20,
             fibres_carded: 11,
             solver: SolverStats {
