@@ -5,8 +5,8 @@
 use std::collections::{BTreeMap, HashMap};
 
 use shared::journal::Journal;
-use shared::protocol::{reason_from_code, CaseOutcome, CaseTask};
-use shared::sweep::{reason_name, CaseKey, CasePlan, CaseRecord, CaseStatus, SweepPlan};
+use shared::protocol::{CaseOutcome, CaseTask};
+use shared::sweep::{CaseKey, CasePlan, CaseRecord, CaseStatus, SweepPlan};
 
 use super::plan::RunPlan;
 use crate::dispatch::{Progress, Sink};
@@ -37,47 +37,13 @@ impl<'a> JournalSink<'a> {
     }
 }
 
-/// The journal record of an outcome.
-pub fn record(case: &CasePlan, o: &CaseOutcome, worker: u32, attempts: u32) -> CaseRecord {
-    if o.is_failed() {
-        let failure = o.failure.as_str();
-        let failure = if failure.is_empty() { "failed without a message" } else { failure };
-        return CaseRecord::failed(case, failure.to_owned(), attempts, worker);
-    }
-    CaseRecord {
-        key: case.key,
-        point: case.point,
-        tuft: case.tuft,
-        layer: case.layer,
-        status: CaseStatus::Done,
-        failure: None,
-        attempts,
-        worker,
-        w_percent: o.w_percent,
-        carded: o.carded,
-        reason: reason_from_code(o.reason).map_or("unknown", reason_name).to_owned(),
-        seconds: o.seconds,
-        substeps: o.substeps,
-        solves: o.solves,
-        newton_iterations: o.newton_iterations,
-        pgs_sweeps: o.pgs_sweeps,
-        fallbacks: o.fallbacks,
-        not_converged: o.not_converged,
-        worst_error: o.worst_error,
-        penetration: o.penetration,
-        grip_error: o.grip_error,
-        card_error: o.card_error,
-        broken: o.broken.as_str().to_owned(),
-    }
-}
-
 impl Sink for JournalSink<'_> {
     fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()> {
         let case = self
             .cases
             .get(&task.key)
             .ok_or_else(|| anyhow::anyhow!("a worker returned case {:016x}, which is not in the sweep", task.key))?;
-        let r = record(case, outcome, worker, attempts);
+        let r = CaseRecord::from_outcome(case, outcome, worker, attempts);
         if r.status == CaseStatus::Failed {
             tracing::warn!(key = %r.key, attempts, failure = r.failure.as_deref().unwrap_or(""), "case failed");
         } else if !r.broken.is_empty() {

@@ -4,7 +4,8 @@ use serde::{Deserialize, Serialize};
 
 use super::key::CaseKey;
 use super::plan::CasePlan;
-use crate::sim::{CaseResult, Reason};
+use crate::protocol::{reason_from_code, CaseOutcome};
+use crate::sim::Reason;
 
 /// How a case ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -82,10 +83,14 @@ pub fn reason_name(r: Reason) -> &'static str {
 }
 
 impl CaseRecord {
-    /// The record of a case that ran, after `attempts` attempts, on worker `worker`, its
-    /// invariants judged with the point's tooth tip radius `tip_radius` (mm).
-    pub fn from_result(case: &CasePlan, r: &CaseResult, attempts: u32, worker: u32, tip_radius: f64) -> Self {
-        let s = &r.solver;
+    /// The record of a worker's outcome for `case`, after `attempts` attempts, on worker
+    /// `worker` (the outcome carries the invariants already judged, with the point's tip radius).
+    pub fn from_outcome(case: &CasePlan, o: &CaseOutcome, worker: u32, attempts: u32) -> Self {
+        if o.is_failed() {
+            let failure = o.failure.as_str();
+            let failure = if failure.is_empty() { "failed without a message" } else { failure };
+            return Self::failed(case, failure.to_owned(), attempts, worker);
+        }
         Self {
             key: case.key,
             point: case.point,
@@ -95,21 +100,21 @@ impl CaseRecord {
             failure: None,
             attempts,
             worker,
-            w_percent: r.w_percent,
-            carded: r.carded,
-            reason: reason_name(r.reason).to_string(),
-            seconds: r.seconds,
-            substeps: r.substeps,
-            solves: s.solves,
-            newton_iterations: s.newton_iterations,
-            pgs_sweeps: s.pgs_sweeps,
-            fallbacks: s.fallbacks,
-            not_converged: s.not_converged,
-            worst_error: s.worst_error,
-            penetration: r.invariants.penetration,
-            grip_error: r.invariants.grip_position_error,
-            card_error: r.invariants.card_position_error,
-            broken: r.invariants.broken(tip_radius),
+            w_percent: o.w_percent,
+            carded: o.carded,
+            reason: reason_from_code(o.reason).map_or("unknown", reason_name).to_owned(),
+            seconds: o.seconds,
+            substeps: o.substeps,
+            solves: o.solves,
+            newton_iterations: o.newton_iterations,
+            pgs_sweeps: o.pgs_sweeps,
+            fallbacks: o.fallbacks,
+            not_converged: o.not_converged,
+            worst_error: o.worst_error,
+            penetration: o.penetration,
+            grip_error: o.grip_error,
+            card_error: o.card_error,
+            broken: o.broken.as_str().to_owned(),
         }
     }
 
@@ -147,6 +152,7 @@ impl CaseRecord {
 mod tests {
     use super::*;
     use crate::sim::stats::{Invariants, SolverStats, StageTimes};
+    use crate::sim::CaseResult;
 
     fn result() -> CaseResult {
         CaseResult {
@@ -183,16 +189,34 @@ mod tests {
 
     const CASE: CasePlan = CasePlan { key: CaseKey(0xfeed), point: 3, tuft: 2, layer: 40, seed: 99 };
 
+    /// The record of `result()` as a worker returns it, judged with tip radius `tip` (mm).
+    fn done(tip: f64, attempts: u32, worker: u32) -> CaseRecord {
+        let r = result();
+        CaseRecord::from_outcome(&CASE, &CaseOutcome::from_result(CASE.key.0, &r, r.seconds, tip), worker, attempts)
+    }
+
+    #[test]
+    fn a_failed_outcome_is_recorded_with_its_message() {
+        let r = CaseRecord::from_outcome(&CASE, &CaseOutcome::failed(CASE.key.0, "panicked: boom"), 4, 3);
+        assert_eq!(
+            (r.status, r.failure.as_deref(), r.attempts, r.worker),
+            (CaseStatus::Failed, Some("panicked: boom"), 3, 4)
+        );
+        assert!(r.w_percent.is_nan());
+        let silent = CaseRecord::from_outcome(&CASE, &CaseOutcome::failed(CASE.key.0, ""), 4, 3);
+        assert_eq!(silent.failure.as_deref(), Some("failed without a message"));
+    }
+
     #[test]
     fn a_record_keeps_the_result_and_the_solver_statistics() {
-        let r = CaseRecord::from_result(&CASE, &result(), 2, 5, 0.02);
+        let r = done(0.02, 2, 5);
         assert_eq!((r.key, r.point, r.tuft, r.layer, r.attempts, r.worker), (CaseKey(0xfeed), 3, 2, 40, 2, 5));
         assert_eq!((r.status, r.failure.as_deref(), r.w_percent, r.carded), (CaseStatus::Done, None, 37.5, true));
         assert_eq!((r.reason.as_str(), r.seconds, r.substeps), ("all_columns", 1.25, 48));
         assert_eq!((r.solves, r.newton_iterations, r.pgs_sweeps, r.fallbacks, r.not_converged), (90, 12, 3000, 2, 1));
         assert_eq!((r.worst_error, r.penetration, r.grip_error, r.card_error), (2e-5, 0.02, 0.0102, 0.004));
         assert_eq!(r.broken, "gripped point 0.0102 mm off", "a grip 10.2 µm off breaks the 5 µm invariant");
-        let small_tip = CaseRecord::from_result(&CASE, &result(), 2, 5, 0.003);
+        let small_tip = done(0.003, 2, 5);
         assert_eq!(
             small_tip.broken, "gripped point 0.0102 mm off; carded point 0.0040 mm off",
             "a 3 µm tip does not hold a point 4 µm off"
@@ -202,10 +226,7 @@ mod tests {
     #[test]
     fn records_round_trip_through_bincode() {
         let config = bincode::config::standard();
-        for r in [
-            CaseRecord::from_result(&CASE, &result(), 1, 0, 0.02),
-            CaseRecord::failed(&CASE, "panicked: boom".into(), 3, 1),
-        ] {
+        for r in [done(0.02, 1, 0), CaseRecord::failed(&CASE, "panicked: boom".into(), 3, 1)] {
             let bytes = bincode::serde::encode_to_vec(&r, config).unwrap();
             let (back, used): (CaseRecord, usize) = bincode::serde::decode_from_slice(&bytes, config).unwrap();
             assert_eq!(used, bytes.len());
