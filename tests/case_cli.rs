@@ -3,7 +3,7 @@
 
 use serde_json::Value;
 
-use crate::common::{temp_dir, tuftsweep};
+use crate::common::{temp_dir, tuftsweep, TempDir};
 
 fn case(args: &[&str]) -> Value {
     let mut all = vec!["case", "--json"];
@@ -108,12 +108,14 @@ fn a_grip_tugged_by_carded_neighbours_holds() {
 }
 
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the
-/// dynamics' accuracy (the layer rule, the snapshot's shape).
-fn coarse_config(tag: &str) -> String {
+/// dynamics' accuracy (the layer rule, the snapshot's shape). Its folder lives as long as the
+/// returned guard.
+fn coarse_config(tag: &str) -> (TempDir, String) {
     let d = temp_dir(tag);
     let p = d.join("coarse.toml");
     std::fs::write(&p, "[fidelity]\nsubsteps = 1\n").unwrap();
-    p.to_str().unwrap().to_owned()
+    let p = p.to_str().unwrap().to_owned();
+    (d, p)
 }
 
 /// The same case twice gives the same output, timings aside.
@@ -133,7 +135,7 @@ fn a_case_is_deterministic() {
 /// dynamics; at 8 and 12 thou it is carded; the top layer is carded at 16 thou.
 #[test]
 fn the_layer_rule() {
-    let cfg = coarse_config("layer-rule");
+    let (_dir, cfg) = coarse_config("layer-rule");
     for gauge in ["14", "16"] {
         let v = case(&["--gauge", gauge, "--layer", "16", "--config", &cfg]);
         assert_eq!((v["carded"].clone(), v["reason"].clone()), (Value::Bool(false), "below_gauge".into()), "{gauge}");
@@ -151,7 +153,7 @@ fn the_layer_rule() {
 fn a_snapshot_is_an_svg_with_a_frame_per_tooth_step() {
     let d = temp_dir("snapshot");
     let svg = d.join("case.svg");
-    let cfg = coarse_config("snapshot-cfg");
+    let (_dir, cfg) = coarse_config("snapshot-cfg");
     let v = case(&["--layer", "50", "--config", &cfg, "--snapshot", svg.to_str().unwrap()]);
     let text = std::fs::read_to_string(&svg).expect("snapshot written");
     assert!(text.contains("<svg"));

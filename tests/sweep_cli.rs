@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::common::{binary, temp_dir, tuftsweep};
+use crate::common::{binary, temp_dir, tuftsweep, TempDir};
 
 /// The small sweep: the top layers of a 10-layer lap are carded at 8 thou.
 const SWEEP: &str = "\
@@ -40,8 +40,8 @@ const MAGIC: &[u8] = b"tsjrnl01";
 /// The files a finished run leaves, whose bytes do not depend on timing.
 const SUMMARY_FILES: [&str; 2] = ["summary.csv", "summary.json"];
 
-/// A temporary folder, removed when dropped (also when the test fails).
-struct Tmp(PathBuf);
+/// A sweep test's temporary folder, removed when dropped (also when the test fails).
+struct Tmp(TempDir);
 
 impl Tmp {
     fn new(tag: &str) -> Self {
@@ -55,12 +55,6 @@ impl Tmp {
     }
     fn join(&self, name: &str) -> PathBuf {
         self.0.join(name)
-    }
-}
-
-impl Drop for Tmp {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
     }
 }
 

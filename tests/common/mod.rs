@@ -1,6 +1,6 @@
 //! Finding and running the binaries.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// The path of a workspace binary: `$TUFTSWEEP_BIN` for `tuftsweep`, else `target/<profile>/NAME`.
@@ -23,10 +23,32 @@ pub fn tuftsweep(args: &[&str]) -> Output {
     Command::new(binary("tuftsweep")).args(args).output().expect("run tuftsweep")
 }
 
-/// A fresh temporary folder for one test.
-pub fn temp_dir(tag: &str) -> PathBuf {
+/// A fresh temporary folder for one test, removed when dropped (also when the test fails).
+pub fn temp_dir(tag: &str) -> TempDir {
     let d = std::env::temp_dir().join(format!("tuftsweep-test-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("create temp dir");
-    d
+    TempDir(d)
+}
+
+/// A test's temporary folder (see [`temp_dir`]); dereferences to its path.
+pub struct TempDir(PathBuf);
+
+impl std::ops::Deref for TempDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for TempDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
