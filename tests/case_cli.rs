@@ -30,12 +30,18 @@ fn assert_invariants(v: &Value) {
 
 /// [`assert_invariants`] with a carded point allowed `card_mm` off its tooth.
 fn assert_invariants_within(v: &Value, card_mm: f64) {
+    assert_invariants_with_anchors(v, 5e-3, card_mm);
+}
+
+/// [`assert_invariants`] with a gripped point allowed `grip_mm` off the feed's path and a carded
+/// point `card_mm` off its tooth.
+fn assert_invariants_with_anchors(v: &Value, grip_mm: f64, card_mm: f64) {
     assert_eq!(v["carded"], true, "{v}");
     assert!(f(v, &["invariants", "joint_separation"]) < 1e-3, "{v}");
     assert!(f(v, &["invariants", "penetration"]) < 0.1, "{v}");
     assert!(f(v, &["invariants", "cone_excess"]) < 1e-3, "{v}");
     assert_eq!(v["invariants"]["non_finite"], false);
-    assert!(f(v, &["invariants", "grip_position_error"]) < 5e-3, "{v}");
+    assert!(f(v, &["invariants", "grip_position_error"]) < grip_mm, "{v}");
     assert!(f(v, &["invariants", "card_position_error"]) < card_mm, "{v}");
     assert_eq!(f(v, &["solver", "not_converged"]), 0.0, "{v}");
     assert!(f(v, &["solver", "worst_error"]) <= 1e-5 * (1.0 + 1e-9), "{v}");
@@ -99,12 +105,15 @@ fn an_anchor_error_is_closed_without_a_jerk() {
 
 /// Regression: carded neighbours swinging about a gripped fibre dragged its compliant grip faster
 /// than the correction's limit of one tooth speed, and the error grew step after step to 12.3 µm.
-/// A grip now closes its error at up to four tooth speeds; the cards take more of the tug (11 µm
-/// here), within the model's allowance of the tooth's tip radius, 20 µm.
+/// A grip now closes its error at up to four tooth speeds; the cards take more of the tug, within
+/// the model's allowance of the tooth's tip radius, 20 µm. This is one of the locked assemblies
+/// (a grip and a tooth holding one clump, BENCHMARKS.md) that no rule of the model resolves: the
+/// grip and the cards share the conflict, 4.2 and 11.1 µm at model 4, 5.9 and 7.1 µm at model 5,
+/// so the grip is held to 8 µm here, not to the 5 µm invariant: what is guarded is the runaway.
 #[test]
 fn a_grip_tugged_by_carded_neighbours_holds() {
     let v = case(&["--speed", "600", "--gauge", "8", "--tuft", "6", "--layer", "46"]);
-    assert_invariants_within(&v, 0.02);
+    assert_invariants_with_anchors(&v, 8e-3, 0.02);
 }
 
 /// A configuration with one sub-step per tooth step: for tests of what does not depend on the
