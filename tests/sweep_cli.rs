@@ -646,6 +646,7 @@ fn a_case_that_breaks_an_invariant_is_done_counted_and_reported() {
     assert!(report.contains(&format!("Cases that broke an invariant ({n};")), "{report}");
     let f = log_fields(&o, "case broke an invariant");
     assert!(f["broken"].as_str().is_some_and(|b| b.contains("carded point")), "{f}");
+    assert!(f["speed_rpm"].as_f64().is_some() && f["gauge_thou"].as_f64().is_some(), "the point is named: {f}");
     let status = tuftsweep(&["status", s(&out)]);
     assert!(String::from_utf8_lossy(&status.stdout).contains(&format!("{n} carded, {n} broke an invariant")));
 }

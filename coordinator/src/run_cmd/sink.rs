@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, HashMap};
 
 use shared::journal::Journal;
 use shared::protocol::{CaseOutcome, CaseTask};
-use shared::sweep::{CaseKey, CasePlan, CaseRecord, CaseStatus, SweepPlan};
+use shared::sweep::{CaseKey, CasePlan, CaseRecord, CaseStatus, Point, SweepPlan};
 
 use super::plan::RunPlan;
 use crate::dispatch::{Progress, Sink};
@@ -15,6 +15,8 @@ use crate::report::{CaseRow, PointInfo, RunResults, STATUS_DONE, STATUS_FAILED};
 /// Appends finished cases to the journal.
 pub struct JournalSink<'a> {
     cases: HashMap<u64, &'a CasePlan>,
+    /// The sweep's points, to name a case's speed and gauge in the log.
+    points: &'a [Point],
     journal: Journal<CaseRecord>,
     records: Vec<CaseRecord>,
     /// Records given to `finished` and not yet committed.
@@ -28,7 +30,8 @@ impl<'a> JournalSink<'a> {
     /// A sink for the cases of `sweep`, `before` of which the journal holds already.
     pub fn new(sweep: &'a SweepPlan, journal: Journal<CaseRecord>, before: usize) -> Self {
         let cases = sweep.cases.iter().map(|c| (c.key.0, c)).collect();
-        Self { cases, journal, records: Vec::new(), uncommitted: Vec::new(), before, total: sweep.cases.len() }
+        let (records, uncommitted, total) = (Vec::new(), Vec::new(), sweep.cases.len());
+        Self { cases, points: &sweep.points, journal, records, uncommitted, before, total }
     }
 
     /// The records appended (and committed) by this dispatch.
@@ -44,11 +47,14 @@ impl Sink for JournalSink<'_> {
             .get(&task.key)
             .ok_or_else(|| anyhow::anyhow!("a worker returned case {:016x}, which is not in the sweep", task.key))?;
         let r = CaseRecord::from_outcome(case, outcome, worker, attempts);
+        let point = self.points.get(r.point as usize);
+        let (speed_rpm, gauge_thou) = (point.map(|p| p.speed_rpm), point.map(|p| p.gauge_thou));
+        let (tuft, layer) = (r.tuft, r.layer);
         if r.status == CaseStatus::Failed {
-            tracing::warn!(key = %r.key, attempts, failure = r.failure.as_deref().unwrap_or(""), "case failed");
+            let failure = r.failure.as_deref().unwrap_or("");
+            tracing::warn!(key = %r.key, speed_rpm, gauge_thou, tuft, layer, attempts, failure, "case failed");
         } else if !r.broken.is_empty() {
-            let (tuft, layer) = (r.tuft, r.layer);
-            tracing::warn!(key = %r.key, point = r.point, tuft, layer, broken = %r.broken, "case broke an invariant");
+            tracing::warn!(key = %r.key, speed_rpm, gauge_thou, tuft, layer, broken = %r.broken, "case broke an invariant");
         }
         self.uncommitted.push(r);
         Ok(())
