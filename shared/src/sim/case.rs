@@ -70,6 +70,8 @@ pub struct CaseResult {
     /// Of those, steps taken again, split finer: a segment turned too far, or the step left too
     /// deep a new overlap ([`super::scene::NEW_OVERLAP_RETRY`]).
     pub retried_steps: u32,
+    /// Of those, the steps taken again for a new overlap.
+    pub overlap_retries: u32,
     /// Fibres outside the largest assembly at the end.
     pub fibres_withdrawn: u32,
     /// Fibres hooked by a tooth.
@@ -176,6 +178,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
             tooth_columns: 0,
             substeps: 0,
             retried_steps: 0,
+            overlap_retries: 0,
             fibres_withdrawn: withdrawn,
             fibres_carded: 0,
             solver: SolverStats::default(),
@@ -262,6 +265,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
         tooth_columns: columns,
         substeps: scene.steps,
         retried_steps: scene.retried,
+        overlap_retries: scene.retried_for_overlap,
         fibres_withdrawn: withdrawn,
         fibres_carded: scene.ever_carded.iter().filter(|&&c| c).count() as u32,
         solver: scene.solver,

@@ -152,7 +152,7 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> super:
     let (v, i) = (&r.solver, &r.invariants);
     println!(
         "{name}: W {:.1} %, {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
-         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}; {} steps taken again",
+         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}; {} steps taken again ({} for an overlap)",
         r.w_percent,
         r.tooth_columns,
         r.substeps,
@@ -165,7 +165,8 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> super:
         i.penetration,
         i.joint_separation,
         i.cone_excess,
-        r.retried_steps
+        r.retried_steps,
+        r.overlap_retries
     );
     assert!(r.carded && r.fibres_carded > 0, "{name}: nothing was carded");
     assert!(!i.non_finite && r.w_percent.is_finite(), "{name}: {i:?}");
@@ -210,7 +211,7 @@ fn a_step_that_leaves_a_deep_new_overlap_is_taken_again_finer() {
     let mut cfg = crate::config::CaseConfig::default();
     (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (800.0, 8.0);
     let r = whole_case("800 rpm, 8 thou, layer 15", &cfg, 15);
-    assert!(r.retried_steps > 0, "no step was taken again");
+    assert!(r.overlap_retries > 0, "no step was taken again for a new overlap");
     assert!(r.invariants.penetration < 0.05, "overlap {} d_f", r.invariants.penetration);
 }
 

@@ -23,7 +23,7 @@ use super::chain::{
     ChainDynamics, SegmentInertia, SegmentState,
 };
 use super::contact_pgs;
-use super::projection::{project_contacts, ContactKey, Looked};
+use super::projection::{project_contacts, worst_new_overlap, ContactKey, Looked};
 use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
@@ -116,8 +116,10 @@ pub struct Scene {
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far or the step
-    /// left a new overlap deeper than [`NEW_OVERLAP_RETRY`].
+    /// left too deep a new overlap ([`NEW_OVERLAP_RETRY`]).
     pub retried: u32,
+    /// Of those, the ones taken again for a new overlap.
+    pub retried_for_overlap: u32,
 }
 
 /// Nearly parallel segments, sin θ at most this, touch along a line: besides the contact at their
@@ -176,6 +178,7 @@ impl Scene {
             near: NearList::default(),
             steps: 0,
             retried: 0,
+            retried_for_overlap: 0,
         }
     }
 
@@ -199,7 +202,7 @@ impl Scene {
         let (h_sub, max_rotation) = (p.h, p.max_rotation);
         let mut done = 0.0;
         let retry_depth = NEW_OVERLAP_RETRY * 2.0 * self.params.radius;
-        let mut retried_for_overlap = false;
+        let mut overlap_retry_used = false;
         // A step that the solve itself set spinning faster than twice the limit (a fibre jerked by
         // a tooth), or that left too deep a new overlap, is taken again, split finer, from the
         // saved state.
@@ -211,14 +214,14 @@ impl Scene {
             let v_max = self.fastest_point(self.fibres.iter().map(|c| velocity_vector(c)).collect::<Vec<_>>().iter());
             self.margin = (self.params.margin * self.h / h_sub).max(2.5 * v_max * self.h);
             let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
-            // (`pairs` is rebuilt by every step.)
-            let (time, invariants, solver) = (self.time, self.invariants, self.solver);
+            // (`withdraw` reads the last step's pairs before `solve` rebuilds them.)
+            let (time, invariants, solver, pairs) = (self.time, self.invariants, self.solver, self.pairs.clone());
             let (turned, new_overlap) = self.step_once();
             let by_turn = turned > 2.0 * max_rotation;
-            let by_overlap = new_overlap > retry_depth && !retried_for_overlap;
+            let by_overlap = new_overlap > retry_depth && !overlap_retry_used;
             if (by_turn || by_overlap) && k < max_splits {
                 (self.fibres, self.roles, self.warm, self.ever_carded) = saved;
-                (self.time, self.invariants, self.solver) = (time, invariants, solver);
+                (self.time, self.invariants, self.solver, self.pairs) = (time, invariants, solver, pairs);
                 self.retried += 1;
                 let mut finer = 1.0_f64;
                 if by_turn {
@@ -231,7 +234,8 @@ impl Scene {
                         k,
                         "step taken again: new overlap"
                     );
-                    retried_for_overlap = true;
+                    overlap_retry_used = true;
+                    self.retried_for_overlap += 1;
                     finer = finer.max((new_overlap / retry_depth).sqrt());
                 }
                 k = ((f64::from(k) * finer).ceil() as u32).clamp(k + 1, max_splits);
@@ -275,9 +279,9 @@ impl Scene {
             * self.h;
         self.integrate(&nu);
         let kinematic: Vec<bool> = self.roles.iter().map(Role::kinematic).collect();
-        let p = &self.params;
-        let new_overlap =
-            project_contacts(&mut self.fibres, &kinematic, &self.pairs, p.radius, p.allowed_overlap, p.inertia.length);
+        let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
+        let new_overlap = worst_new_overlap(&self.fibres, &kinematic, &self.pairs, r, allowed, l);
+        project_contacts(&mut self.fibres, &kinematic, &self.pairs, r, allowed, l);
         self.times.integrate += lap(&mut clock);
         (turned, new_overlap)
     }

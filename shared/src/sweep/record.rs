@@ -164,6 +164,7 @@ mod tests {
             tooth_columns: 6,
             substeps: 48,
             retried_steps: 3,
+            overlap_retries: 1,
             fibres_withdrawn: 20,
             fibres_carded: 11,
             solver: SolverStats {
