@@ -265,7 +265,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
         tooth_columns: columns,
         substeps: scene.steps,
         retried_steps: scene.retried,
-        overlap_retries: scene.retried_for_overlap,
+        overlap_retries: scene.overlap_retries,
         fibres_withdrawn: withdrawn,
         fibres_carded: scene.ever_carded.iter().filter(|&&c| c).count() as u32,
         solver: scene.solver,

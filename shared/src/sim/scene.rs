@@ -108,8 +108,8 @@ pub struct Scene {
     /// The current step's contact margin, mm.
     margin: f64,
     /// The contacts the current step looked at (its candidates within the margin, in the LCP or
-    /// not), with their gaps: the contact post-stabilisation keeps all of their segment pairs
-    /// apart, and reports how much deeper than they started the step left them.
+    /// not), with their gaps then: the contact post-stabilisation keeps all of their segment pairs
+    /// apart, and the step's new overlap is measured against those gaps.
     pairs: Vec<Looked>,
     /// The near segment pairs, kept across steps (detection's broad phase).
     near: NearList,
@@ -119,7 +119,7 @@ pub struct Scene {
     /// left too deep a new overlap ([`NEW_OVERLAP_RETRY`]).
     pub retried: u32,
     /// Of those, the ones taken again for a new overlap.
-    pub retried_for_overlap: u32,
+    pub overlap_retries: u32,
 }
 
 /// Nearly parallel segments, sin θ at most this, touch along a line: besides the contact at their
@@ -178,7 +178,7 @@ impl Scene {
             near: NearList::default(),
             steps: 0,
             retried: 0,
-            retried_for_overlap: 0,
+            overlap_retries: 0,
         }
     }
 
@@ -213,15 +213,28 @@ impl Scene {
             // what the solve adds).
             let v_max = self.fastest_point(self.fibres.iter().map(|c| velocity_vector(c)).collect::<Vec<_>>().iter());
             self.margin = (self.params.margin * self.h / h_sub).max(2.5 * v_max * self.h);
-            let saved = (self.fibres.clone(), self.roles.clone(), self.warm.clone(), self.ever_carded.clone());
-            // (`withdraw` reads the last step's pairs before `solve` rebuilds them.)
-            let (time, invariants, solver, pairs) = (self.time, self.invariants, self.solver, self.pairs.clone());
+            // What a step changes, to take it again (`withdraw` reads the last step's pairs before
+            // `solve` rebuilds them).
+            let saved = (
+                self.fibres.clone(),
+                self.roles.clone(),
+                self.warm.clone(),
+                self.ever_carded.clone(),
+                self.pairs.clone(),
+                (self.time, self.invariants, self.solver),
+            );
             let (turned, new_overlap) = self.step_once();
             let by_turn = turned > 2.0 * max_rotation;
             let by_overlap = new_overlap > retry_depth && !overlap_retry_used;
             if (by_turn || by_overlap) && k < max_splits {
-                (self.fibres, self.roles, self.warm, self.ever_carded) = saved;
-                (self.time, self.invariants, self.solver, self.pairs) = (time, invariants, solver, pairs);
+                (
+                    self.fibres,
+                    self.roles,
+                    self.warm,
+                    self.ever_carded,
+                    self.pairs,
+                    (self.time, self.invariants, self.solver),
+                ) = saved;
                 self.retried += 1;
                 let mut finer = 1.0_f64;
                 if by_turn {
@@ -235,7 +248,7 @@ impl Scene {
                         "step taken again: new overlap"
                     );
                     overlap_retry_used = true;
-                    self.retried_for_overlap += 1;
+                    self.overlap_retries += 1;
                     finer = finer.max((new_overlap / retry_depth).sqrt());
                 }
                 k = ((f64::from(k) * finer).ceil() as u32).clamp(k + 1, max_splits);
