@@ -89,7 +89,7 @@ impl CaseRecord {
         if o.is_failed() {
             let failure = o.failure.as_str();
             let failure = if failure.is_empty() { "failed without a message" } else { failure };
-            return Self::failed(case, failure.to_owned(), attempts, worker);
+            return Self::failed(case, failure.to_owned(), worker, attempts);
         }
         Self {
             key: case.key,
@@ -118,8 +118,9 @@ impl CaseRecord {
         }
     }
 
-    /// The record of a case that failed on its last attempt, with the reason.
-    pub fn failed(case: &CasePlan, failure: String, attempts: u32, worker: u32) -> Self {
+    /// The record of a case that failed on its last attempt, with the reason (the arguments in
+    /// [`Self::from_outcome`]'s order).
+    pub fn failed(case: &CasePlan, failure: String, worker: u32, attempts: u32) -> Self {
         Self {
             key: case.key,
             point: case.point,
@@ -227,7 +228,7 @@ mod tests {
     #[test]
     fn records_round_trip_through_bincode() {
         let config = bincode::config::standard();
-        for r in [done(0.02, 1, 0), CaseRecord::failed(&CASE, "panicked: boom".into(), 3, 1)] {
+        for r in [done(0.02, 1, 0), CaseRecord::failed(&CASE, "panicked: boom".into(), 1, 3)] {
             let bytes = bincode::serde::encode_to_vec(&r, config).unwrap();
             let (back, used): (CaseRecord, usize) = bincode::serde::decode_from_slice(&bytes, config).unwrap();
             assert_eq!(used, bytes.len());
@@ -235,8 +236,9 @@ mod tests {
             assert_eq!(back.w_percent.to_bits(), r.w_percent.to_bits());
             assert_eq!(CaseRecord { w_percent: 0.0, ..back }, CaseRecord { w_percent: 0.0, ..r });
         }
-        let failed = CaseRecord::failed(&CASE, "x".into(), 3, 1);
+        let failed = CaseRecord::failed(&CASE, "x".into(), 1, 3);
         assert!(failed.w_percent.is_nan() && failed.status == CaseStatus::Failed);
+        assert_eq!((failed.worker, failed.attempts), (1, 3));
     }
 
     #[test]

@@ -301,7 +301,7 @@ mod tests {
         let (plan, text) = small(4);
         let run = RunDir::prepare(tmp.path(), &plan, &text).unwrap();
         let (mut journal, _) = run.open_journal().unwrap();
-        journal.append(&CaseRecord::failed(&plan.cases[0], "x".into(), 1, 0)).unwrap();
+        journal.append(&CaseRecord::failed(&plan.cases[0], "x".into(), 0, 1)).unwrap();
         let before = snapshot(tmp.path());
         let (other, other_text) = small(5);
         let e = RunDir::prepare(tmp.path(), &other, &other_text).unwrap_err();
@@ -358,9 +358,9 @@ mod tests {
         let (mut journal, replay) = run.open_journal().unwrap();
         assert!(replay.records.is_empty());
         let (c0, c1) = (&plan.cases[0], &plan.cases[1]);
-        journal.append(&CaseRecord::failed(c0, "first".into(), 1, 0)).unwrap();
-        journal.append(&CaseRecord::failed(c1, "x".into(), 1, 0)).unwrap();
-        journal.append(&CaseRecord::failed(c0, "second".into(), 2, 1)).unwrap();
+        journal.append(&CaseRecord::failed(c0, "first".into(), 0, 1)).unwrap();
+        journal.append(&CaseRecord::failed(c1, "x".into(), 0, 1)).unwrap();
+        journal.append(&CaseRecord::failed(c0, "second".into(), 1, 2)).unwrap();
         // A torn tail is ignored by a reader and left in place.
         fs::OpenOptions::new().append(true).open(run.journal_path()).unwrap().write_all(&[5, 0, 0]).unwrap();
         let done = run.finished().unwrap();
