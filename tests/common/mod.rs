@@ -23,32 +23,25 @@ pub fn tuftsweep(args: &[&str]) -> Output {
     Command::new(binary("tuftsweep")).args(args).output().expect("run tuftsweep")
 }
 
-/// A fresh temporary folder for one test, removed when dropped (also when the test fails).
+/// A fresh temporary folder for one test (`tempfile`'s, named after `tag`), removed when dropped,
+/// also when the test fails.
 pub fn temp_dir(tag: &str) -> TempDir {
-    let d = std::env::temp_dir().join(format!("tuftsweep-test-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).expect("create temp dir");
+    let d = tempfile::Builder::new().prefix(&format!("tuftsweep-test-{tag}-")).tempdir().expect("create temp dir");
     TempDir(d)
 }
 
 /// A test's temporary folder (see [`temp_dir`]); dereferences to its path.
-pub struct TempDir(PathBuf);
+pub struct TempDir(tempfile::TempDir);
 
 impl std::ops::Deref for TempDir {
     type Target = Path;
     fn deref(&self) -> &Path {
-        &self.0
+        self.0.path()
     }
 }
 
 impl AsRef<Path> for TempDir {
     fn as_ref(&self) -> &Path {
-        &self.0
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        self.0.path()
     }
 }
