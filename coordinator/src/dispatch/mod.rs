@@ -111,8 +111,8 @@ pub enum DispatchEnd {
 /// are done or a stop was requested, with every worker told to stop and reaped.
 pub fn dispatch(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyhow::Result<DispatchEnd> {
     let end = ipc::run(jobs, opts, sink);
-    // Every node of the run is gone now (the loop's are dropped, its workers reaped); iceoryx2
-    // leaves one small file per prefix, removed here so that no dispatch leaves anything behind.
+    // Every process of the run is gone now (the loop's nodes are dropped, its workers reaped):
+    // what they left in /dev/shm and iceoryx2's folders is removed.
     if let Ok(run) = shared::protocol::RunId::new(&opts.run_id) {
         shared::protocol::remove_run_leftovers(&run);
     }

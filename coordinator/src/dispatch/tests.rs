@@ -12,6 +12,21 @@ fn run_id(tag: &str) -> String {
     format!("tswt-{tag}-{}", std::process::id())
 }
 
+/// What the run `run_id` left in /dev/shm and in iceoryx2's service folder (its files are named
+/// `<run id>_…`).
+fn leftovers(run_id: &str) -> Vec<String> {
+    let prefix = format!("{run_id}_");
+    let services = shared::protocol::iceoryx2::config::Config::default().global.service_dir().to_string();
+    let mut names: Vec<String> = ["/dev/shm", services.as_str()]
+        .into_iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flat_map(|entries| entries.flatten())
+        .map(|e| e.path().display().to_string())
+        .collect();
+    names.retain(|n| n.rsplit('/').next().is_some_and(|f| f.starts_with(&prefix)));
+    names
+}
+
 fn config_file(dir: &Path) -> PathBuf {
     let p = dir.join("case.toml");
     std::fs::write(&p, "[tuft]\nfibres = 40\n").expect("writing the test configuration");
@@ -170,6 +185,7 @@ fn a_sigkilled_worker_loses_no_case_and_is_replaced() {
     assert_eq!(end, DispatchEnd::Completed);
     assert_all_once(&rec, &tasks);
     assert!(rec.workers.iter().any(|&w| w >= 2), "a replacement worker ran cases: {:?}", rec.workers);
+    assert_eq!(leftovers(&opts.run_id), Vec::<String>::new(), "the killed worker's resources are removed");
     let after_kill: Vec<u32> = rec.workers[4..].to_vec();
     assert!(after_kill.iter().filter(|&&w| w == 0).count() <= 1, "worker 0 was killed: {after_kill:?}");
 }
@@ -184,6 +200,7 @@ fn a_worker_of_another_protocol_version_is_rejected() {
     let msg = format!("{err:#}");
     assert!(msg.contains("protocol version 999"), "{msg}");
     assert!(rec.seen.is_empty());
+    assert_eq!(leftovers(&opts.run_id), Vec::<String>::new(), "a dispatch that failed leaves nothing");
 }
 
 #[test]

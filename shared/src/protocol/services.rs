@@ -241,20 +241,30 @@ pub fn remove_stale_nodes(config: &Config) -> Result<usize, ProtocolError> {
     Ok(cleaned)
 }
 
-/// Removes the one file iceoryx2 leaves in `/dev/shm` per prefix after every node of it is gone
-/// (the node management's `…_node.<version>.global_mgmt`, 16 bytes), so that a finished run
-/// leaves nothing behind. Call only when no node of the run is alive (the dispatch has returned
-/// and its workers are reaped); returns how many files were removed.
+/// Removes what a finished run left, so that it leaves nothing behind: the resources of its dead
+/// nodes (workers that were killed, not stopped), then every file with the run's prefix in
+/// `/dev/shm` and in iceoryx2's service directory. What is left after the first step is the node
+/// management's `…_node.<version>.global_mgmt` (16 bytes), and the pieces of a service that a
+/// worker was killed in the middle of creating, which no node owns (seen under load: a
+/// `….dynamic` and a `….service`). Removes nothing while a node of the run is alive: a second
+/// coordinator of the same run, refused, must not remove the first one's files. Returns how many
+/// files were removed.
 pub fn remove_run_leftovers(run: &RunId) -> usize {
+    let Ok(config) = run_config(run) else { return 0 };
+    if let Err(e) = remove_stale_nodes(&config) {
+        tracing::warn!(error = %e, "could not remove the resources of the run's dead nodes");
+    }
+    match alive_node_names(&config) {
+        Ok(alive) if alive.is_empty() => {}
+        _ => return 0,
+    }
     let prefix = format!("{}_", run.as_str());
-    let Ok(entries) = std::fs::read_dir("/dev/shm") else { return 0 };
-    entries
-        .flatten()
-        .filter(|e| {
-            let name = e.file_name();
-            let name = name.to_string_lossy();
-            name.starts_with(&prefix) && name.ends_with(".global_mgmt")
-        })
+    let service_dir = config.global.service_dir().to_string();
+    [std::path::Path::new("/dev/shm"), std::path::Path::new(&service_dir)]
+        .into_iter()
+        .filter_map(|dir| std::fs::read_dir(dir).ok())
+        .flat_map(|entries| entries.flatten())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(&prefix))
         .filter(|e| std::fs::remove_file(e.path()).is_ok())
         .count()
 }
