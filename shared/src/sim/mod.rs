@@ -5,6 +5,7 @@
 //! - `teeth` — tooth columns and hooking (MODEL.md §4);
 //! - `assemble` — contact rows and the Stewart–Trinkle LCP (MODEL.md §7);
 //! - `contact_pgs` — block PGS on that LCP without assembling it (fibre velocities kept instead);
+//! - `islands` — contact islands, the static-island test and the cone check;
 //! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate;
 //! - `projection` — the contact post-stabilisation, and the new overlap a step left (its error);
 //! - `case` — one case end to end, W, and the cases that need no dynamics;
@@ -14,6 +15,7 @@ pub mod assemble;
 pub mod case;
 pub mod chain;
 pub mod contact_pgs;
+pub mod islands;
 pub mod projection;
 pub mod roles;
 pub mod scene;

@@ -23,12 +23,12 @@ use super::chain::{
     ChainDynamics, SegmentInertia, SegmentState,
 };
 use super::contact_pgs;
+use super::islands::{cone_excess, island_is_static, islands};
 use super::projection::{project_contacts, worst_new_overlap, ContactKey, Looked};
 use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
 use crate::contact::{NearList, Segment};
-use crate::evaluate::UnionFind;
 use crate::geometry::{apart_beyond, capsule_gap, contact_normal, facing_ends, ClosestPoints};
 use crate::lcp::policy::solve_warm;
 use crate::lcp::report::{MethodUsed, Stage, Termination};
@@ -736,53 +736,4 @@ impl Scene {
         }
         self.time = t1;
     }
-}
-
-/// True when z = 0 solves the island's LCP (q ≥ 0: every contact separating or sliding apart
-/// without any impulse), read off the free velocities without assembling it.
-fn island_is_static(cands: &[ContactRows], island: &[usize], terms: &FibreTerms<'_>, offsets: &[f64]) -> bool {
-    island.iter().all(|&c| {
-        let ct = &cands[c];
-        let nu = [&terms.dynamics[ct.fibre[0]].v_free, &terms.dynamics[ct.fibre[1]].v_free];
-        (0..ct.rows[0].len()).all(|k| ct.row_velocity(k, nu) + if k == 0 { offsets[c] } else { 0.0 } >= 0.0)
-    })
-}
-
-/// Σβ − μ p_n of a contact's block, relative to `pn_max`, the largest impulse of its LCP (floored
-/// at the smallest positive number).
-fn cone_excess(c: &ContactRows, block: &[f64], pn_max: f64) -> f64 {
-    let nd = c.rows[0].len() - 1;
-    let sum: f64 = block[1..=nd].iter().sum();
-    ((sum - c.mu * block[0]) / pn_max).max(0.0)
-}
-
-/// The contact islands of `set`: connected through shared dynamic fibres (kinematic fibres do
-/// not connect). Deterministic order: by the lowest contact index of each island.
-fn islands(cands: &[ContactRows], set: &[usize], dynamic: &[bool], fibres: usize, split: bool) -> Vec<Vec<usize>> {
-    if set.is_empty() {
-        return Vec::new();
-    }
-    if !split {
-        return vec![set.to_vec()];
-    }
-    let mut uf = UnionFind::new(fibres);
-    for &c in set {
-        let [a, b] = cands[c].fibre;
-        if dynamic[a] && dynamic[b] {
-            uf.union(a, b);
-        }
-    }
-    let mut by_root: BTreeMap<usize, Vec<usize>> = BTreeMap::new();
-    let mut order: Vec<(usize, usize)> = Vec::new();
-    for &c in set {
-        let [a, b] = cands[c].fibre;
-        let f = if dynamic[a] { a } else { b };
-        let root = uf.find(f);
-        let entry = by_root.entry(root).or_default();
-        if entry.is_empty() {
-            order.push((c, root));
-        }
-        entry.push(c);
-    }
-    order.into_iter().filter_map(|(_, root)| by_root.remove(&root)).collect()
 }
