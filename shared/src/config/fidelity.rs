@@ -130,6 +130,14 @@ pub struct Fidelity {
     /// anchored point yields like a body 100 times a segment's mass, so that two anchored fibres
     /// pressed together cannot make the contact LCP infeasible.
     pub anchor_compliance: f64,
+    /// A step closes a card's position error with a correction velocity; split, that velocity
+    /// moves the fibre in the step but is not kept as its velocity after it [true, R: a split
+    /// impulse, as in Box2D's and Bullet's position correction]. Kept, the correction becomes
+    /// kinetic energy: a card whose hooked point a contact holds off turns it into spin step after
+    /// step (two carded fibres on one tooth whirled at up to 90 rad/ms; BENCHMARKS.md, "A card's
+    /// correction kept out of the velocities"). A grip keeps its correction: split, a grip tugged
+    /// by carded neighbours was dragged further (8.1 µm, against 5.9 kept).
+    pub split_card_correction: bool,
     /// Overlap left uncorrected, as a fraction of d_f [0.01, R].
     pub allowed_overlap: f64,
     /// Fraction of a deeper overlap corrected per step [0.8, R].
@@ -152,6 +160,7 @@ impl Default for Fidelity {
             max_rotation_rad: 0.03,
             max_splits: 64,
             anchor_compliance: 0.01,
+            split_card_correction: true,
             allowed_overlap: 0.01,
             overlap_correction: 0.8,
             contact_rounds: 10,
@@ -204,11 +213,12 @@ mod tests {
                 f.max_rotation_rad,
                 f.max_splits,
                 f.anchor_compliance,
+                f.split_card_correction,
                 f.allowed_overlap,
                 f.overlap_correction,
                 f.contact_rounds
             ),
-            (0.03, 64, 0.01, 0.01, 0.8, 10)
+            (0.03, 64, 0.01, true, 0.01, 0.8, 10)
         );
         let r = Reductions::default();
         assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);

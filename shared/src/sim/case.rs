@@ -117,6 +117,7 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         max_rotation: f.max_rotation_rad,
         max_splits: f.max_splits,
         anchor_compliance: f.anchor_compliance,
+        split_card_correction: f.split_card_correction,
     }
 }
 

@@ -154,6 +154,10 @@ pub struct ChainDynamics {
     pub a: DMatrix<f64>,
     /// Velocity with the bilateral constraints enforced and no contact impulse.
     pub v_free: DVector<f64>,
+    /// The part of `v_free` that closes the anchor's position error (the correction beyond the
+    /// target's velocity), when the fibre has an anchor: a step integrates with it, and a carded
+    /// fibre's is then taken off its velocity (`fidelity.split_card_correction`).
+    pub v_bias: Option<DVector<f64>>,
 }
 
 fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
@@ -213,25 +217,26 @@ pub fn chain_dynamics(
     let minv = inverse_mass(segs, m);
     let nu = velocity_vector(segs);
     if joints == 0 && anchor.is_none() {
-        return ChainDynamics { a: minv, v_free: nu };
+        return ChainDynamics { a: minv, v_free: nu, v_bias: None };
     }
-    let (g, b) = rows(segs, m, anchor, h, baumgarte);
+    let (g, b, correction) = rows(segs, m, anchor, h, baumgarte);
     let compliance = anchor_compliance / m.mass;
     if segs.len() == 3 {
-        eliminate_three(&minv, &nu, &g, &b, anchor.is_some(), compliance)
+        eliminate_three(&minv, &nu, &g, &b, correction, compliance)
     } else {
-        eliminate(minv, nu, &g, &b, 3 * joints, anchor.is_some(), compliance)
+        eliminate(minv, nu, &g, &b, 3 * joints, correction, compliance)
     }
 }
 
-/// The bilateral rows `G ν = b` of a chain: 3 per joint, then 3 for the anchor if any.
+/// The bilateral rows `G ν = b` of a chain: 3 per joint, then 3 for the anchor if any, and the
+/// anchor's correction velocity (the part of its `b` beyond the target's velocity).
 fn rows(
     segs: &[SegmentState],
     m: &SegmentInertia,
     anchor: Option<&Anchor>,
     h: f64,
     baumgarte: f64,
-) -> (DMatrix<f64>, DVector<f64>) {
+) -> (DMatrix<f64>, DVector<f64>, Option<Vector3<f64>>) {
     let n = 6 * segs.len();
     let joints = segs.len().saturating_sub(1);
     let rows = 3 * joints + if anchor.is_some() { 3 } else { 0 };
@@ -263,31 +268,35 @@ fn rows(
         let speed = correction.norm();
         let correction = if speed > an.max_correction { correction * (an.max_correction / speed) } else { correction };
         b.fixed_rows_mut::<3>(o).copy_from(&(an.velocity + correction));
+        return (g, b, Some(correction));
     }
-    (g, b)
+    (g, b, None)
 }
 
-/// The two eliminations of [`chain_dynamics`] for `jr` joint rows (then 3 anchor rows if
-/// `anchored`) of `g ν = b`, on the unconstrained `minv` and velocity `nu`.
+/// The two eliminations of [`chain_dynamics`] for `jr` joint rows (then 3 anchor rows if the
+/// anchor's `correction` is given) of `g ν = b`, on the unconstrained `minv` and velocity `nu`.
 fn eliminate(
     minv: DMatrix<f64>,
     nu: DVector<f64>,
     g: &DMatrix<f64>,
     b: &DVector<f64>,
     jr: usize,
-    anchored: bool,
+    correction: Option<Vector3<f64>>,
     compliance: f64,
 ) -> ChainDynamics {
     // Stage 1, the joints, exactly: A_j = M⁻¹ − M⁻¹G_jᵀ S_j⁻¹ G_j M⁻¹ (G_j A_j = 0).
     let (gj, bj) = (g.rows(0, jr).into_owned(), b.rows(0, jr).into_owned());
     let gm = &gj * &minv;
     // S_j is SPD: every row block moves a segment's translation, whose inverse mass is 1/m.
-    let Some(chol) = (&gm * gj.transpose()).cholesky() else { return ChainDynamics { a: minv, v_free: nu } };
+    let Some(chol) = (&gm * gj.transpose()).cholesky() else {
+        return ChainDynamics { a: minv, v_free: nu, v_bias: None };
+    };
     let mut v_free = &nu + gm.transpose() * chol.solve(&(bj - &gj * &nu));
     let mut a = &minv - gm.transpose() * chol.solve(&gm);
     // Stage 2, the anchor, on the jointed chain and with its compliance: the joints stay exact
     // whatever the anchor does (A = A_j − A_j G_aᵀ S_a⁻¹ G_a A_j keeps G_j A = 0).
-    if anchored {
+    let mut v_bias = None;
+    if let Some(correction) = correction {
         let (ga, ba) = (g.rows(jr, 3).into_owned(), b.rows(jr, 3).into_owned());
         let ag = &a * ga.transpose();
         let mut sa = &ga * &ag;
@@ -296,10 +305,11 @@ fn eliminate(
         }
         if let Some(ca) = sa.cholesky() {
             v_free += &ag * ca.solve(&(ba - &ga * &v_free));
+            v_bias = Some(&ag * ca.solve(&DVector::from_column_slice(correction.as_slice())));
             a -= &ag * ca.solve(&ag.transpose());
         }
     }
-    ChainDynamics { a, v_free }
+    ChainDynamics { a, v_free, v_bias }
 }
 
 /// [`chain_dynamics`]'s two eliminations for the default fibre of three segments, in fixed-size
@@ -310,7 +320,7 @@ fn eliminate_three(
     nu: &DVector<f64>,
     g: &DMatrix<f64>,
     b: &DVector<f64>,
-    anchored: bool,
+    correction: Option<Vector3<f64>>,
     compliance: f64,
 ) -> ChainDynamics {
     type M18 = SMatrix<f64, 18, 18>;
@@ -319,24 +329,27 @@ fn eliminate_three(
     let gj = SMatrix::<f64, 6, 18>::from_fn(|i, j| g[(i, j)]);
     let bj = SVector::<f64, 6>::from_fn(|i, _| b[i]);
     let gm = gj * minv;
-    let dynamic = |a: &M18, v: &SVector<f64, 18>| ChainDynamics {
+    let dynamic = |a: &M18, v: &SVector<f64, 18>, bias: Option<SVector<f64, 18>>| ChainDynamics {
         a: DMatrix::from_column_slice(18, 18, a.as_slice()),
         v_free: DVector::from_column_slice(v.as_slice()),
+        v_bias: bias.map(|b| DVector::from_column_slice(b.as_slice())),
     };
-    let Some(chol) = (gm * gj.transpose()).cholesky() else { return dynamic(&minv, &nu) };
+    let Some(chol) = (gm * gj.transpose()).cholesky() else { return dynamic(&minv, &nu, None) };
     let mut v_free = nu + gm.transpose() * chol.solve(&(bj - gj * nu));
     let mut a = minv - gm.transpose() * chol.solve(&gm);
-    if anchored {
+    let mut v_bias = None;
+    if let Some(correction) = correction {
         let ga = SMatrix::<f64, 3, 18>::from_fn(|i, j| g[(6 + i, j)]);
         let ba = SVector::<f64, 3>::from_fn(|i, _| b[6 + i]);
         let ag = a * ga.transpose();
         let sa = ga * ag + Matrix3::identity() * compliance;
         if let Some(ca) = sa.cholesky() {
             v_free += ag * ca.solve(&(ba - ga * v_free));
+            v_bias = Some(ag * ca.solve(&correction));
             a -= ag * ca.solve(&ag.transpose());
         }
     }
-    dynamic(&a, &v_free)
+    dynamic(&a, &v_free, v_bias)
 }
 
 #[cfg(test)]
@@ -371,10 +384,14 @@ mod tests {
             let d = chain_dynamics(&segs, &m, a, 0.01, 0.2, 0.01);
             let minv = inverse_mass(&segs, &m);
             let nu = velocity_vector(&segs);
-            let (g, b) = rows(&segs, &m, a, 0.01, 0.2);
-            let e = eliminate(minv, nu, &g, &b, 6, a.is_some(), 0.01 / m.mass);
+            let (g, b, correction) = rows(&segs, &m, a, 0.01, 0.2);
+            let e = eliminate(minv, nu, &g, &b, 6, correction, 0.01 / m.mass);
             assert!((&d.a - &e.a).amax() <= 1e-12 * e.a.amax(), "{}", (&d.a - &e.a).amax());
             assert!((&d.v_free - &e.v_free).amax() <= 1e-12 * e.v_free.amax().max(1.0));
+            assert_eq!(d.v_bias.is_some(), a.is_some());
+            if let (Some(db), Some(eb)) = (&d.v_bias, &e.v_bias) {
+                assert!((db - eb).amax() <= 1e-12 * eb.amax().max(1.0));
+            }
         }
     }
 
@@ -416,6 +433,35 @@ mod tests {
         let v = s2[2].point_velocity(&(0.25 * segs[2].axis));
         assert!(((v - velocity).norm() - 15.0).abs() < 1e-6, "{v}");
         assert!((v - velocity).normalize().y > 1.0 - 1e-9, "towards the target: {v}");
+    }
+
+    /// The correction's share of the free velocity is all of the anchored point's error term: the
+    /// free velocity less it moves the point at the target's velocity, and it keeps the joints.
+    #[test]
+    fn the_bias_is_the_correction_alone() {
+        let segs = chain();
+        let (velocity, h) = (Vector3::new(4.9, 0.0, 0.0), 1e-3);
+        let error = Vector3::new(0.0, 0.003, -0.002);
+        let target = segs[2].centre + 0.25 * segs[2].axis + h * velocity + error;
+        let an = Anchor { segment: 2, along: 0.25, target, velocity, max_correction: f64::INFINITY };
+        let d = chain_dynamics(&segs, &M, Some(&an), h, 0.2, 0.0);
+        let bias = d.v_bias.as_ref().expect("an anchored fibre has a bias");
+        let point = |nu: &DVector<f64>| {
+            let mut s2 = segs.clone();
+            set_velocities(&mut s2, nu);
+            (s2[2].point_velocity(&(0.25 * segs[2].axis)), s2)
+        };
+        let (with, _) = point(&d.v_free);
+        assert!((with - (velocity + error / h)).norm() < 1e-9, "{with}");
+        let (without, s2) = point(&(&d.v_free - bias));
+        assert!((without - velocity).norm() < 1e-9, "{without}");
+        for k in 0..2 {
+            let (r1, r2) = (0.5 * segs[k].axis, -0.5 * segs[k + 1].axis);
+            let rel = s2[k].point_velocity(&r1) - s2[k + 1].point_velocity(&r2);
+            let drift = (segs[k].centre + r1) - (segs[k + 1].centre + r2);
+            assert!(rel.norm() < 1e-9 + 0.2 / h * drift.norm(), "joint {k}: {rel}");
+        }
+        assert!(chain_dynamics(&segs, &M, None, h, 0.2, 0.0).v_bias.is_none());
     }
 
     /// An anchored point gets the prescribed velocity; the rest of the chain follows by the

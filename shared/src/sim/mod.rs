@@ -27,7 +27,7 @@ pub use case::{below_gauge, run_case, CaseResult, Frame, Reason};
 /// The version of the model: bump it whenever a change of the physics or the numerics changes a
 /// case's results. It enters every case key and a sweep's configuration hash, so results of an
 /// earlier model are never mistaken for this one's (a run folder of an older model is refused).
-pub const MODEL_VERSION: u32 = 5;
+pub const MODEL_VERSION: u32 = 6;
 #[cfg(test)]
 mod hard_tests;
 #[cfg(test)]

@@ -78,6 +78,8 @@ pub struct SceneParams {
     pub max_splits: u32,
     /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R].
     pub anchor_compliance: f64,
+    /// A card's correction velocity moves its fibre in a step but is not kept after it.
+    pub split_card_correction: bool,
 }
 
 /// The state of a case in progress.
@@ -290,7 +292,10 @@ impl Scene {
             .flat_map(|v| v.as_slice().chunks(6).map(|c| Vector3::new(c[3], c[4], c[5]).norm()))
             .fold(0.0, f64::max)
             * self.h;
-        self.integrate(&nu);
+        let split = |f: usize| self.params.split_card_correction && matches!(self.roles[f], Role::Carded(_));
+        let bias: Vec<Option<&DVector<f64>>> =
+            dynamics.iter().enumerate().map(|(f, d)| d.v_bias.as_ref().filter(|_| split(f))).collect();
+        self.integrate(&nu, &bias);
         let kinematic: Vec<bool> = self.roles.iter().map(Role::kinematic).collect();
         let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
         let new_overlap = worst_new_overlap(&self.fibres, &kinematic, &self.pairs, r, allowed, l);
@@ -435,7 +440,11 @@ impl Scene {
                     Role::Free if quiet => {}
                     _ => return self.chain(f),
                 }
-                ChainDynamics { a: nalgebra::DMatrix::zeros(0, 0), v_free: velocity_vector(&self.fibres[f]) }
+                ChainDynamics {
+                    a: nalgebra::DMatrix::zeros(0, 0),
+                    v_free: velocity_vector(&self.fibres[f]),
+                    v_bias: None,
+                }
             })
             .collect()
     }
@@ -698,8 +707,9 @@ impl Scene {
     }
 
     /// New velocities, then positions and the joints' post-stabilisation; checks the anchors
-    /// and the joints.
-    fn integrate(&mut self, nu: &[DVector<f64>]) {
+    /// and the joints. A fibre's `bias` (a card's correction velocity, when split) moves it in
+    /// the step and is then taken off its velocities.
+    fn integrate(&mut self, nu: &[DVector<f64>], bias: &[Option<&DVector<f64>>]) {
         let (h, l) = (self.h, self.params.inertia.length);
         let t1 = self.time + h;
         for (f, nu_f) in nu.iter().enumerate() {
@@ -707,6 +717,13 @@ impl Scene {
             let anchor = self.anchor(f, t1);
             for s in &mut self.fibres[f] {
                 s.integrate(h);
+            }
+            if let Some(b) = bias[f] {
+                for (k, s) in self.fibres[f].iter_mut().enumerate() {
+                    s.v -= b.fixed_rows::<3>(6 * k);
+                    s.w -= b.fixed_rows::<3>(6 * k + 3);
+                    s.w -= s.axis * s.axis.dot(&s.w);
+                }
             }
             let drift = project_joints(&mut self.fibres[f], l) / l;
             if drift > 0.01 {

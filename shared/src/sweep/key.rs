@@ -213,7 +213,7 @@ mod tests {
     #[test]
     fn the_key_of_a_fixed_case_is_fixed() {
         let k = CaseKey::new(1, &CaseConfig::default(), 42, 7);
-        assert_eq!(k.to_string(), "f4ffec0c3cae6e85");
+        assert_eq!(k.to_string(), "485ebe11de08dbf8");
     }
 
     #[test]
