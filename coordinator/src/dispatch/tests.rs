@@ -12,19 +12,19 @@ fn run_id(tag: &str) -> String {
     format!("tswt-{tag}-{}", std::process::id())
 }
 
-/// What the run `run_id` left in /dev/shm and in iceoryx2's service folder (its files are named
-/// `<run id>_…`).
+/// What the run `run_id` left in /dev/shm and in iceoryx2's service and node folders (its files
+/// are named `<run id>_…`; a node's are in a folder of its own).
 fn leftovers(run_id: &str) -> Vec<String> {
     let prefix = format!("{run_id}_");
-    let services = shared::protocol::iceoryx2::config::Config::default().global.service_dir().to_string();
-    let mut names: Vec<String> = ["/dev/shm", services.as_str()]
-        .into_iter()
-        .filter_map(|d| std::fs::read_dir(d).ok())
-        .flat_map(|entries| entries.flatten())
-        .map(|e| e.path().display().to_string())
-        .collect();
-    names.retain(|n| n.rsplit('/').next().is_some_and(|f| f.starts_with(&prefix)));
-    names
+    let global = shared::protocol::iceoryx2::config::Config::default().global;
+    let (services, nodes) = (global.service_dir().to_string(), global.node_dir().to_string());
+    let files = |d: &Path| -> Vec<PathBuf> {
+        std::fs::read_dir(d).map(|es| es.flatten().map(|e| e.path()).collect()).unwrap_or_default()
+    };
+    let mut all: Vec<PathBuf> = [Path::new("/dev/shm"), Path::new(&services)].into_iter().flat_map(files).collect();
+    all.extend(files(Path::new(&nodes)).iter().flat_map(|d| files(d)));
+    all.retain(|p| p.file_name().is_some_and(|f| f.to_string_lossy().starts_with(&prefix)));
+    all.iter().map(|p| p.display().to_string()).collect()
 }
 
 fn config_file(dir: &Path) -> PathBuf {

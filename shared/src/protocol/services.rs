@@ -24,7 +24,7 @@ pub type Event = event::PortFactory<Ipc>;
 #[derive(Debug, thiserror::Error)]
 pub enum ProtocolError {
     /// A run id that cannot be a file-name prefix.
-    #[error("run id {0:?}: expected 1 to 40 ASCII letters, digits, '-' or '_'")]
+    #[error("run id {0:?}: expected 1 to 40 ASCII letters, digits or '-'")]
     BadRunId(String),
     /// An iceoryx2 operation failed.
     #[error("iceoryx2: {what}: {detail}")]
@@ -45,10 +45,10 @@ fn iox(what: impl Into<String>, e: impl Debug) -> ProtocolError {
 pub struct RunId(String);
 
 impl RunId {
-    /// Checks `id` (ASCII letters, digits, `-`, `_`; 1 to 40 characters).
+    /// Checks `id` (ASCII letters, digits and `-`; 1 to 40 characters). No `_`: the run's files
+    /// are named `<id>_…`, so with it run `a` would own the files of run `a_b`.
     pub fn new(id: &str) -> Result<Self, ProtocolError> {
-        let ok =
-            (1..=40).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'_');
+        let ok = (1..=40).contains(&id.len()) && id.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-');
         if ok {
             Ok(Self(id.to_owned()))
         } else {
@@ -246,17 +246,26 @@ pub fn remove_stale_nodes(config: &Config) -> Result<usize, ProtocolError> {
 /// `/dev/shm` and in iceoryx2's service directory. What is left after the first step is the node
 /// management's `…_node.<version>.global_mgmt` (16 bytes), and the pieces of a service that a
 /// worker was killed in the middle of creating, which no node owns (seen under load: a
-/// `….dynamic` and a `….service`). Removes nothing while a node of the run is alive: a second
-/// coordinator of the same run, refused, must not remove the first one's files. Returns how many
-/// files were removed.
+/// `….dynamic` and a `….service`). Removes nothing while iceoryx2 lists any node of the run: a
+/// second coordinator of the same run, refused, must not remove the first one's files, nor a
+/// dead node that could not be cleaned lose its shared memory without its node files. Returns
+/// how many files were removed.
 pub fn remove_run_leftovers(run: &RunId) -> usize {
     let Ok(config) = run_config(run) else { return 0 };
     if let Err(e) = remove_stale_nodes(&config) {
         tracing::warn!(error = %e, "could not remove the resources of the run's dead nodes");
     }
-    match alive_node_names(&config) {
-        Ok(alive) if alive.is_empty() => {}
-        _ => return 0,
+    // Any node still listed, in whatever state (alive, being created, unreadable, or dead and not
+    // cleaned), may own some of the files: then nothing is removed.
+    let mut listed = 0;
+    if Node::<Ipc>::list(&config, |_| {
+        listed += 1;
+        CallbackProgression::Continue
+    })
+    .is_err()
+        || listed > 0
+    {
+        return 0;
     }
     let prefix = format!("{}_", run.as_str());
     let service_dir = config.global.service_dir().to_string();
@@ -291,7 +300,7 @@ mod tests {
     #[test]
     fn a_run_id_must_be_a_short_file_name_prefix() {
         assert!(RunId::new("tsw-0123abcd").is_ok());
-        for bad in ["", "a/b", "dots.no", "space here", &"x".repeat(41)] {
+        for bad in ["", "a/b", "dots.no", "space here", "a_b", &"x".repeat(41)] {
             assert!(RunId::new(bad).is_err(), "{bad:?} accepted");
         }
     }
