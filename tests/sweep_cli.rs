@@ -614,6 +614,27 @@ fn status_reports_done_and_total() {
 }
 
 #[test]
+fn a_case_that_fails_is_recorded_with_its_reason_and_the_sweep_goes_on() {
+    // 400 fibres do not fit a 0.05 mm box: the tuft cannot be made, so each of its cases fails
+    // (after its retries) with generation's reason.
+    let t = Tmp::new("failing");
+    let sweep = t.join("no-tuft.toml");
+    std::fs::write(&sweep, SWEEP.replace("fibres = 24\n", "fibres = 400\nbox_mm = [4.3, 0.05, 0.05]\n")).unwrap();
+    let out = t.join("out");
+    let o = run(&sweep, &out, 1, &["--tufts", "1", "--layers", "2"]);
+    assert!(o.status.success(), "failed cases do not stop the sweep: {}", stderr(&o));
+    let statuses = cases_csv_column(&out, "status");
+    assert_eq!(statuses, vec!["failed"; 4], "2 points x 2 layers");
+    let f = log_fields(&o, "case failed");
+    assert!(f["failure"].as_str().is_some_and(|m| m.starts_with("generating tuft 0")), "{f}");
+    assert!([500.0, 900.0].map(Some).contains(&f["speed_rpm"].as_f64()), "the point is named: {f}");
+    assert_eq!(f["gauge_thou"].as_f64(), Some(8.0), "{f}");
+    assert!(f["attempts"].as_u64().is_some_and(|a| a >= 2), "retried before it is recorded: {f}");
+    let status = tuftsweep(&["status", s(&out)]);
+    assert!(String::from_utf8_lossy(&status.stdout).contains("4 / 4 done (100.0 %), 4 failed"), "{status:?}");
+}
+
+#[test]
 fn a_case_that_breaks_an_invariant_is_done_counted_and_reported() {
     // A tooth tip of 1 nm: the tip radius is only the card invariant's limit (no physics uses
     // it), so every carded case's point is "off" its tooth and breaks the invariant.
