@@ -32,12 +32,17 @@ pub const CONTROL: &str = "control";
 pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 
 /// The reference fidelity: solver tolerance [`REFERENCE_TOLERANCE`], twice the sub-steps, 8
-/// friction directions, and no scene reduction that can change a carded case (the layer rule is
-/// not one: a carded case is above the gauge either way).
+/// friction directions, a quarter of the rotation limit (with room for the splits it asks for),
+/// and no scene reduction that can change a carded case (the layer rule is not one: a carded
+/// case is above the gauge either way). The rotation limit is the knob whose effect on mean W is
+/// resolved: at 0.03 rad (the default) mean W is 1.7 ± 0.5 pp above its value at 0.0075, and at
+/// 0.015 within 0.4 ± 0.5 (BENCHMARKS.md, "The rotation limit").
 fn reference(c: &mut CaseConfig) {
     c.solver.tolerance = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;
     c.fidelity.friction_directions = 8;
+    c.fidelity.max_rotation_rad /= 4.0;
+    c.fidelity.max_splits *= 4;
     let r = &mut c.fidelity.reductions;
     r.drop_withdrawn_fibres = false;
     r.split_islands = false;
@@ -47,7 +52,11 @@ fn reference(c: &mut CaseConfig) {
 /// The ladder, reference first, then the default.
 pub fn ladder() -> Vec<Rung> {
     vec![
-        Rung { name: REFERENCE, change: "tolerance 1e-7, 2x sub-steps, 8 directions, no reductions", apply: reference },
+        Rung {
+            name: REFERENCE,
+            change: "tolerance 1e-7, 2x sub-steps, 8 directions, rotation limit / 4, no reductions",
+            apply: reference,
+        },
         Rung { name: DEFAULT, change: "the shipped configuration", apply: |_| {} },
         Rung {
             name: CONTROL,
@@ -67,6 +76,14 @@ pub fn ladder() -> Vec<Rung> {
             name: "margin-half",
             change: "fidelity.contact_margin_mm / 2",
             apply: |c| c.fidelity.contact_margin_mm /= 2.0,
+        },
+        Rung {
+            name: "rotation-half",
+            change: "fidelity.max_rotation_rad / 2 (max_splits x 2)",
+            apply: |c| {
+                c.fidelity.max_rotation_rad /= 2.0;
+                c.fidelity.max_splits *= 2;
+            },
         },
         Rung {
             name: "rotation-double",
