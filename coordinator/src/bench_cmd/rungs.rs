@@ -32,17 +32,18 @@ pub const CONTROL: &str = "control";
 pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 
 /// The reference fidelity: solver tolerance [`REFERENCE_TOLERANCE`], twice the sub-steps, 8
-/// friction directions, a quarter of the rotation limit (with room for the splits it asks for),
-/// and no scene reduction that can change a carded case (the layer rule is not one: a carded
-/// case is above the gauge either way). The rotation limit is the knob whose effect on mean W is
-/// resolved: at 0.03 rad (the default) mean W is 1.7 ± 0.5 pp above its value at 0.0075, and at
-/// 0.015 within 0.4 ± 0.5 (BENCHMARKS.md, "The rotation limit").
+/// friction directions, half the rotation limit (with room for the splits it asks for), and no
+/// scene reduction that can change a carded case (the layer rule is not one: a carded case is
+/// above the gauge either way). The rotation limit is the knob whose effect on mean W is
+/// resolved: at 0.03 rad mean W is 1.7 ± 0.5 pp above its value at 0.0075, and at 0.015 (the
+/// default) within 0.4 ± 0.5 (BENCHMARKS.md, "The rotation limit"); half the default is that
+/// finest limit measured, at 1.3× the default's time.
 fn reference(c: &mut CaseConfig) {
     c.solver.tolerance = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;
     c.fidelity.friction_directions = 8;
-    c.fidelity.max_rotation_rad /= 4.0;
-    c.fidelity.max_splits *= 4;
+    c.fidelity.max_rotation_rad /= 2.0;
+    c.fidelity.max_splits *= 2;
     let r = &mut c.fidelity.reductions;
     r.drop_withdrawn_fibres = false;
     r.split_islands = false;
@@ -54,7 +55,7 @@ pub fn ladder() -> Vec<Rung> {
     vec![
         Rung {
             name: REFERENCE,
-            change: "tolerance 1e-7, 2x sub-steps, 8 directions, rotation limit / 4, no reductions",
+            change: "tolerance 1e-7, 2x sub-steps, 8 directions, rotation limit / 2, no reductions",
             apply: reference,
         },
         Rung { name: DEFAULT, change: "the shipped configuration", apply: |_| {} },

@@ -120,11 +120,14 @@ pub struct Fidelity {
     pub baumgarte: f64,
     /// Two fibres touch when some segment pair has gap ≤ this × d_f [0.05, P].
     pub touching_tolerance: f64,
-    /// Largest turn of a segment in one step, rad [0.03, R]: a sub-step is split into equal
+    /// Largest turn of a segment in one step, rad [0.015, R]: a sub-step is split into equal
     /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
-    /// Measured on tuft 0, layer 50: 0.1 gave overlaps of 0.56 d_f and 3× the solver time of 0.03.
+    /// Mean W converges from above as it falls: on the trend sample, 0.03 gave mean W 1.7 ± 0.5
+    /// pp above 0.0075, and 0.015 0.4 ± 0.5 pp, at 1.2× the time of 0.03 (BENCHMARKS.md, "The
+    /// rotation limit"). Measured on tuft 0, layer 50: 0.1 gave overlaps of 0.56 d_f.
     pub max_rotation_rad: f64,
-    /// Steps at most per sub-step [64, R].
+    /// Steps at most per sub-step [128, R]: with the rotation limit, the cap holds up to a spin
+    /// of 128 × 0.015 rad per sub-step (about 68 rad/ms at 500 rpm).
     pub max_splits: u32,
     /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R]: the
     /// anchored point yields like a body 100 times a segment's mass, so that two anchored fibres
@@ -157,8 +160,8 @@ impl Default for Fidelity {
             contact_margin_mm: 0.1,
             baumgarte: 0.2,
             touching_tolerance: 0.05,
-            max_rotation_rad: 0.03,
-            max_splits: 64,
+            max_rotation_rad: 0.015,
+            max_splits: 128,
             anchor_compliance: 0.01,
             split_card_correction: true,
             allowed_overlap: 0.01,
@@ -218,7 +221,7 @@ mod tests {
                 f.overlap_correction,
                 f.contact_rounds
             ),
-            (0.03, 64, 0.01, true, 0.01, 0.8, 10)
+            (0.015, 128, 0.01, true, 0.01, 0.8, 10)
         );
         let r = Reductions::default();
         assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);

@@ -205,11 +205,14 @@ fn the_fastest_taker_in_at_the_smallest_gauge() {
 /// predicted every gap of the step to stay 0, but the closest points slid across segments that
 /// turned, and the step left fibres 31 and 84 0.19 d_f deep (0.108 d_f after the projection, which
 /// translates whole fibres and could not undo a three-fibre weave). That step must be taken again,
-/// split finer, and the case end within the 0.1 d_f overlap invariant.
+/// split finer, and the case end within the 0.1 d_f overlap invariant. The scene was found at
+/// the earlier rotation limit, 0.03 rad (64 splits), which the test keeps so that the step it
+/// guards against still happens.
 #[test]
 fn a_step_that_leaves_a_deep_new_overlap_is_taken_again_finer() {
     let mut cfg = crate::config::CaseConfig::default();
     (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (800.0, 8.0);
+    (cfg.fidelity.max_rotation_rad, cfg.fidelity.max_splits) = (0.03, 64);
     let r = whole_case("800 rpm, 8 thou, layer 15", &cfg, 15);
     assert!(r.overlap_retries > 0, "no step was taken again for a new overlap");
     assert!(r.invariants.penetration < 0.05, "overlap {} d_f", r.invariants.penetration);

@@ -209,11 +209,12 @@ mod tests {
     /// An accidental change of the hash, the canonical encoding or the default configuration
     /// changes this literal: every case of every run folder made before would run again. A
     /// deliberate change of the default configuration (a new field, a new default) changes it
-    /// too: update the literal then, and bump `sim::MODEL_VERSION` if results change.
+    /// too: update the literal then. Bump `sim::MODEL_VERSION` when the code changes the results
+    /// of a given configuration; a new default value alone does not (the key hashes the values).
     #[test]
     fn the_key_of_a_fixed_case_is_fixed() {
         let k = CaseKey::new(1, &CaseConfig::default(), 42, 7);
-        assert_eq!(k.to_string(), "485ebe11de08dbf8");
+        assert_eq!(k.to_string(), "7de8f94a9132fa66");
     }
 
     #[test]
