@@ -115,23 +115,25 @@ fn an_anchor_error_is_closed_without_a_jerk() {
 /// locked cases of tuft 6 do at either limit (BENCHMARKS.md, "The rotation limit's new default").
 #[test]
 fn a_grip_tugged_by_carded_neighbours_holds() {
-    let d = temp_dir("tugged-grip");
-    let p = d.join("rotation.toml");
-    std::fs::write(&p, "[fidelity]\nmax_rotation_rad = 0.03\nmax_splits = 64\n").unwrap();
-    let config = p.to_str().unwrap();
-    let v = case(&["--config", config, "--speed", "600", "--gauge", "8", "--tuft", "6", "--layer", "46"]);
+    let (_dir, cfg) = config_file("tugged-grip", "[fidelity]\nmax_rotation_rad = 0.03\nmax_splits = 64\n");
+    let v = case(&["--config", &cfg, "--speed", "600", "--gauge", "8", "--tuft", "6", "--layer", "46"]);
     assert_invariants_with_anchors(&v, 8e-3, 0.02);
 }
 
-/// A configuration with one sub-step per tooth step: for tests of what does not depend on the
-/// dynamics' accuracy (the layer rule, the snapshot's shape). Its folder lives as long as the
+/// A case configuration file holding `text`, and its path. Its folder lives as long as the
 /// returned guard.
-fn coarse_config(tag: &str) -> (TempDir, String) {
+fn config_file(tag: &str, text: &str) -> (TempDir, String) {
     let d = temp_dir(tag);
-    let p = d.join("coarse.toml");
-    std::fs::write(&p, "[fidelity]\nsubsteps = 1\n").unwrap();
+    let p = d.join("case.toml");
+    std::fs::write(&p, text).unwrap();
     let p = p.to_str().unwrap().to_owned();
     (d, p)
+}
+
+/// A configuration with one sub-step per tooth step: for tests of what does not depend on the
+/// dynamics' accuracy (the layer rule, the snapshot's shape).
+fn coarse_config(tag: &str) -> (TempDir, String) {
+    config_file(tag, "[fidelity]\nsubsteps = 1\n")
 }
 
 /// The same case twice gives the same output, timings aside.

@@ -36,8 +36,8 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 /// scene reduction that can change a carded case (the layer rule is not one: a carded case is
 /// above the gauge either way). The rotation limit is the knob whose effect on mean W is
 /// resolved: at 0.03 rad mean W is 1.7 ± 0.5 pp above its value at 0.0075, and at 0.015 (the
-/// default) within 0.4 ± 0.5 (BENCHMARKS.md, "The rotation limit"); half the default is that
-/// finest limit measured, at 1.3× the default's time.
+/// default) 0.9 ± 0.4 above it, 2.2 ± 0.7 at 700/8 (BENCHMARKS.md, "The rotation limit's new
+/// default"); half the default is that finest limit measured, at 1.3× the default's time.
 fn reference(c: &mut CaseConfig) {
     c.solver.tolerance = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;

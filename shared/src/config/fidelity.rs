@@ -123,8 +123,9 @@ pub struct Fidelity {
     /// Largest turn of a segment in one step, rad [0.015, R]: a sub-step is split into equal
     /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
     /// Mean W converges from above as it falls: on the trend sample, 0.03 gave mean W 1.7 ± 0.5
-    /// pp above 0.0075, and 0.015 0.4 ± 0.5 pp, at 1.2× the time of 0.03 (BENCHMARKS.md, "The
-    /// rotation limit"). Measured on tuft 0, layer 50: 0.1 gave overlaps of 0.56 d_f.
+    /// pp above 0.0075, and 0.015 (at 1.2× the time of 0.03) 0.9 ± 0.4 pp over 800 cases, but
+    /// 2.2 ± 0.7 at 700/8 (BENCHMARKS.md, "The rotation limit's new default"). Measured on tuft 0,
+    /// layer 50: 0.1 gave overlaps of 0.56 d_f.
     pub max_rotation_rad: f64,
     /// Steps at most per sub-step [128, R]: with the rotation limit, the cap holds up to a spin
     /// of 128 × 0.015 rad per sub-step (about 68 rad/ms at 500 rpm).
