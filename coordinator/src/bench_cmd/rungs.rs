@@ -35,9 +35,9 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 /// friction directions, half the rotation limit (with room for the splits it asks for), and no
 /// scene reduction that can change a carded case (the layer rule is not one: a carded case is
 /// above the gauge either way). The rotation limit is the knob whose effect on mean W is
-/// resolved: at 0.03 rad mean W is 1.7 ± 0.5 pp above its value at 0.0075, and at 0.015 (the
-/// default) 0.9 ± 0.4 above it, 2.2 ± 0.7 at 700/8 (BENCHMARKS.md, "The rotation limit's new
-/// default"); half the default is that finest limit measured, at 1.3× the default's time.
+/// resolved: at 700/8 mean W at 0.015 rad is 2.2 ± 0.7 pp above its value at 0.0075 (the
+/// default), and 0.00375 (half the default, at 1.4–1.7× its time) moves it by −0.2 ± 0.8 there
+/// and by −1.4 ± 0.7 at 700/16 (BENCHMARKS.md, "The rotation limit's default: 0.0075").
 fn reference(c: &mut CaseConfig) {
     c.solver.tolerance = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;

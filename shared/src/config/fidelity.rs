@@ -120,15 +120,15 @@ pub struct Fidelity {
     pub baumgarte: f64,
     /// Two fibres touch when some segment pair has gap ≤ this × d_f [0.05, P].
     pub touching_tolerance: f64,
-    /// Largest turn of a segment in one step, rad [0.015, R]: a sub-step is split into equal
+    /// Largest turn of a segment in one step, rad [0.0075, R]: a sub-step is split into equal
     /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
-    /// Mean W converges from above as it falls: on the trend sample, 0.03 gave mean W 1.7 ± 0.5
-    /// pp above 0.0075, and 0.015 (at 1.2× the time of 0.03) 0.9 ± 0.4 pp over 800 cases, but
-    /// 2.2 ± 0.7 at 700/8 (BENCHMARKS.md, "The rotation limit's new default"). Measured on tuft 0,
+    /// Mean W falls with it: at 700/8, 0.015 gave mean W 2.2 ± 0.7 pp above 0.0075; halving
+    /// again, to 0.00375 (1.4–1.7× the time), moved W by −0.2 ± 0.8 there and by −1.4 ± 0.7 at
+    /// 700/16 (BENCHMARKS.md, "The rotation limit's default: 0.0075"). Measured on tuft 0,
     /// layer 50: 0.1 gave overlaps of 0.56 d_f.
     pub max_rotation_rad: f64,
-    /// Steps at most per sub-step [128, R]: with the rotation limit, the cap holds up to a spin
-    /// of 128 × 0.015 rad per sub-step (about 68 rad/ms at 500 rpm).
+    /// Steps at most per sub-step [256, R]: with the rotation limit, the cap holds up to a spin
+    /// of 256 × 0.0075 rad per sub-step (about 68 rad/ms at 500 rpm).
     pub max_splits: u32,
     /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R]: the
     /// anchored point yields like a body 100 times a segment's mass, so that two anchored fibres
@@ -161,8 +161,8 @@ impl Default for Fidelity {
             contact_margin_mm: 0.1,
             baumgarte: 0.2,
             touching_tolerance: 0.05,
-            max_rotation_rad: 0.015,
-            max_splits: 128,
+            max_rotation_rad: 0.0075,
+            max_splits: 256,
             anchor_compliance: 0.01,
             split_card_correction: true,
             allowed_overlap: 0.01,
@@ -222,7 +222,7 @@ mod tests {
                 f.overlap_correction,
                 f.contact_rounds
             ),
-            (0.015, 128, 0.01, true, 0.01, 0.8, 10)
+            (0.0075, 256, 0.01, true, 0.01, 0.8, 10)
         );
         let r = Reductions::default();
         assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);
