@@ -36,8 +36,9 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 /// scene reduction that can change a carded case (the layer rule is not one: a carded case is
 /// above the gauge either way). The rotation limit is the knob whose effect on mean W is
 /// resolved: at 700/8 mean W at 0.015 rad is 2.2 ± 0.7 pp above its value at 0.0075 (the
-/// default), and 0.00375 (half the default, at 1.4–1.7× its time) moves it by −0.2 ± 0.8 there
-/// and by −1.4 ± 0.7 at 700/16 (BENCHMARKS.md, "The rotation limit's default: 0.0075").
+/// default), and 0.00375 (half the default, at 1.7× its time) moves it by −0.2 ± 0.8 there,
+/// −1.4 ± 0.7 at 700/16 and −2.6 ± 0.5 at 500/8 (BENCHMARKS.md, "Halving the rotation limit
+/// again"): the reference is not converged in the step either.
 fn reference(c: &mut CaseConfig) {
     c.solver.tolerance = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;

@@ -122,10 +122,10 @@ pub struct Fidelity {
     pub touching_tolerance: f64,
     /// Largest turn of a segment in one step, rad [0.0075, R]: a sub-step is split into equal
     /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
-    /// Mean W falls with it: at 700/8, 0.015 gave mean W 2.2 ± 0.7 pp above 0.0075; halving
-    /// again, to 0.00375 (1.4–1.7× the time), moved W by −0.2 ± 0.8 there and by −1.4 ± 0.7 at
-    /// 700/16 (BENCHMARKS.md, "The rotation limit's default: 0.0075"). Measured on tuft 0,
-    /// layer 50: 0.1 gave overlaps of 0.56 d_f.
+    /// Mean W falls with it, and has not settled at 0.00375: at 700/8, 0.015 gave mean W 2.2 ±
+    /// 0.7 pp above 0.0075; halving again, to 0.00375 (1.7× the time), moved W by −0.2 ± 0.8
+    /// there, −1.4 ± 0.7 at 700/16 and −2.6 ± 0.5 at 500/8 (BENCHMARKS.md, "Halving the rotation
+    /// limit again"). Measured on tuft 0, layer 50: 0.1 gave overlaps of 0.56 d_f.
     pub max_rotation_rad: f64,
     /// Steps at most per sub-step [256, R]: with the rotation limit, the cap holds up to a spin
     /// of 256 × 0.0075 rad per sub-step (about 68 rad/ms at 500 rpm).
