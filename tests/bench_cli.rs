@@ -2,7 +2,7 @@
 //! a fraction of a second: the files and their columns, the reference's zero error, exactly one
 //! default row, the same W whatever the thread count, and bad input.
 
-use crate::common::{temp_dir, tuftsweep};
+use crate::common::{read_csv, temp_dir, tuftsweep};
 
 fn small_config(dir: &std::path::Path) -> String {
     let p = dir.join("small.toml");
@@ -31,10 +31,8 @@ fn bench(dir: &std::path::Path, out: &str, threads: &str) -> Vec<std::collection
     ];
     let r = tuftsweep(&args);
     assert!(r.status.success(), "{args:?}: {}", String::from_utf8_lossy(&r.stderr));
-    let text = std::fs::read_to_string(out.join("work_precision.csv")).expect("work_precision.csv");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("a header").split(',').collect();
-    lines.map(|l| header.iter().zip(l.split(',')).map(|(h, v)| ((*h).to_owned(), v.to_owned())).collect()).collect()
+    let (header, rows) = read_csv(&out.join("work_precision.csv"));
+    rows.into_iter().map(|r| header.iter().cloned().zip(r).collect()).collect()
 }
 
 #[test]
@@ -79,11 +77,13 @@ fn the_w_of_every_case_at_every_rung_does_not_depend_on_the_threads() {
     };
     assert_eq!(w(&bench(&dir, "one", "1")), w(&bench(&dir, "two", "2")));
     let strip = |name: &str| {
-        let text = std::fs::read_to_string(dir.join(name).join("cases.csv")).expect("cases.csv");
+        let (header, mut rows) = read_csv(&dir.join(name).join("cases.csv"));
         // Every field but the time.
-        text.lines()
-            .map(|l| l.split(',').enumerate().filter(|(i, _)| *i != 6).map(|(_, f)| f).collect::<Vec<_>>().join(","))
-            .collect::<Vec<_>>()
+        let time = header.iter().position(|h| h == "seconds").expect("a seconds column");
+        for r in &mut rows {
+            r.remove(time);
+        }
+        rows
     };
     assert_eq!(strip("one"), strip("two"));
 }

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-use crate::common::{binary, temp_dir, tuftsweep, TempDir};
+use crate::common::{binary, csv_column, read_csv, temp_dir, tuftsweep, TempDir};
 
 /// The small sweep: the top layers of a 10-layer lap are carded at 8 thou.
 const SWEEP: &str = "\
@@ -155,19 +155,14 @@ fn dry_run_keys(sweep: &Path) -> BTreeSet<String> {
 }
 
 fn cases_csv_keys(dir: &Path) -> Vec<String> {
-    let text = std::fs::read_to_string(dir.join("cases.csv")).unwrap();
-    let mut lines = text.lines();
-    assert!(lines.next().unwrap().starts_with("key,"));
-    lines.map(|l| l.split(',').next().unwrap().to_owned()).collect()
+    let (header, _) = read_csv(&dir.join("cases.csv"));
+    assert_eq!(header.first().map(String::as_str), Some("key"), "{header:?}");
+    cases_csv_column(dir, "key")
 }
 
 /// A column of cases.csv.
 fn cases_csv_column(dir: &Path, name: &str) -> Vec<String> {
-    let text = std::fs::read_to_string(dir.join("cases.csv")).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let i = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
-    lines.map(|l| l.split(',').nth(i).unwrap().to_owned()).collect()
+    csv_column(&dir.join("cases.csv"), name)
 }
 
 /// Every case of the sweep exactly once, in the journal and in cases.csv.
@@ -652,17 +647,13 @@ fn a_case_that_breaks_an_invariant_is_done_counted_and_reported() {
     }
     let n = carded.iter().filter(|c| *c == "true").count();
     assert!(n >= 1, "no carded case among {carded:?}");
-    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
-    let mut lines = summary.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (mut carded_sum, mut broken_sum) = (0, 0);
-    for line in lines {
-        let row: Vec<usize> = line.split(',').map(|f| f.parse().unwrap_or(0)).collect();
-        assert_eq!(row[col("carded")], row[col("broken")], "every carded case of a point broke: {line}");
-        (carded_sum, broken_sum) = (carded_sum + row[col("carded")], broken_sum + row[col("broken")]);
-    }
-    assert_eq!((carded_sum, broken_sum), (n, n), "{summary}");
+    let summary = out.join("summary.csv");
+    let count =
+        |name: &str| -> Vec<usize> { csv_column(&summary, name).iter().map(|f| f.parse().expect("a count")).collect() };
+    let (carded_per_point, broken_per_point) = (count("carded"), count("broken"));
+    assert_eq!(carded_per_point, broken_per_point, "every carded case of a point broke");
+    let sum = |v: &[usize]| v.iter().sum::<usize>();
+    assert_eq!((sum(&carded_per_point), sum(&broken_per_point)), (n, n), "{carded_per_point:?}");
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains(&format!("Cases that broke an invariant ({n};")), "{report}");
     let f = log_fields(&o, "case broke an invariant");

@@ -45,3 +45,22 @@ impl AsRef<Path> for TempDir {
         self.0.path()
     }
 }
+
+/// A CSV file the binary wrote, parsed by the `csv` crate (quoted fields with commas, such as a
+/// failed case's reason, stay one field): its header and its rows.
+pub fn read_csv(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let mut r = csv::Reader::from_path(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let header = r.headers().expect("a header").iter().map(str::to_owned).collect();
+    let rows = r
+        .records()
+        .map(|rec| rec.unwrap_or_else(|e| panic!("{}: {e}", path.display())).iter().map(str::to_owned).collect())
+        .collect();
+    (header, rows)
+}
+
+/// Column `name` of a CSV file, row by row.
+pub fn csv_column(path: &Path, name: &str) -> Vec<String> {
+    let (header, rows) = read_csv(path);
+    let i = header.iter().position(|h| h == name).unwrap_or_else(|| panic!("{}: no column {name}", path.display()));
+    rows.into_iter().map(|mut r| r.swap_remove(i)).collect()
+}
