@@ -4,7 +4,6 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
 use shared::config::CaseConfig;
 use shared::sim::{run_case, CaseResult};
 use shared::tuft::{self, Tuft};
@@ -69,7 +68,7 @@ pub fn plan(
 
 /// Generates tuft τ of a configuration.
 pub fn make_tuft(cfg: &CaseConfig, index: u32) -> anyhow::Result<Tuft> {
-    tuft::for_case(cfg, index).with_context(|| format!("generating tuft {index}"))
+    Ok(tuft::for_case(cfg, index)?)
 }
 
 /// Runs the plan.

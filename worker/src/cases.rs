@@ -50,7 +50,7 @@ impl Runner {
         let generated = &mut self.generated;
         let tuft = self.tufts.entry(task.tuft).or_insert_with(|| {
             *generated += 1;
-            tuft::for_case(&cfg, task.tuft).map_err(|e| format!("generating tuft {}: {e}", task.tuft))
+            tuft::for_case(&cfg, task.tuft).map_err(|e| e.to_string())
         });
         let tuft = tuft.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
         let result = run_case(&cfg, tuft, task.layer, false);

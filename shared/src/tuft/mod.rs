@@ -41,10 +41,21 @@ impl Tuft {
 }
 
 /// Tuft `index` of a case configuration: its fibres' radius from the material, touching at the
-/// configuration's touching tolerance. What every command and the worker run a case on.
-pub fn for_case(cfg: &CaseConfig, index: u32) -> Result<Tuft, TuftError> {
+/// configuration's touching tolerance. What every command and the worker run a case on; its error
+/// names the tuft, so that each caller reports it the same way.
+pub fn for_case(cfg: &CaseConfig, index: u32) -> Result<Tuft, CaseTuftError> {
     let props = FibreProps::of_case(cfg);
-    generate(&cfg.tuft, index, props.radius(), props.touching_mm(cfg))
+    generate(&cfg.tuft, index, props.radius(), props.touching_mm(cfg)).map_err(|reason| CaseTuftError { index, reason })
+}
+
+/// Tuft `index` of a case could not be made.
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("generating tuft {index}: {reason}")]
+pub struct CaseTuftError {
+    /// The tuft's index τ.
+    pub index: u32,
+    /// Why.
+    pub reason: TuftError,
 }
 
 /// Why a tuft could not be made.
