@@ -609,7 +609,7 @@ fn status_reports_done_and_total() {
 }
 
 #[test]
-fn a_case_that_fails_is_recorded_with_its_reason_and_the_sweep_goes_on() {
+fn a_case_that_fails_is_recorded_with_its_reason_the_sweep_goes_on_and_exits_1() {
     // 400 fibres do not fit a 0.05 mm box: the tuft cannot be made, so each of its cases fails
     // (after its retries) with generation's reason.
     let t = Tmp::new("failing");
@@ -617,7 +617,8 @@ fn a_case_that_fails_is_recorded_with_its_reason_and_the_sweep_goes_on() {
     std::fs::write(&sweep, SWEEP.replace("fibres = 24\n", "fibres = 400\nbox_mm = [4.3, 0.05, 0.05]\n")).unwrap();
     let out = t.join("out");
     let o = run(&sweep, &out, 1, &["--tufts", "1", "--layers", "2"]);
-    assert!(o.status.success(), "failed cases do not stop the sweep: {}", stderr(&o));
+    assert_eq!(o.status.code(), Some(1), "a sweep with failed cases exits 1: {}", stderr(&o));
+    assert!(stderr(&o).contains("4 of 4 cases failed after their retries"), "{}", stderr(&o));
     let statuses = cases_csv_column(&out, "status");
     assert_eq!(statuses, vec!["failed"; 4], "2 points x 2 layers");
     let f = log_fields(&o, "case failed");

@@ -4,7 +4,8 @@
 //! The command validates everything before it touches the output folder (sweep file, shrink,
 //! measured file), takes the folder's lock, prepares it (refusing a folder of another sweep),
 //! replays the journal, dispatches only the cases it does not hold, appends each finished case
-//! (fsync'ed) before its worker gets the next one, and writes the results from the journal.
+//! (fsync'ed) before its worker gets the next one, and writes the results from the journal. It
+//! exits non-zero when a case failed after its retries, the results written all the same.
 
 mod plan;
 mod sink;
@@ -77,6 +78,17 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
         DispatchEnd::Completed => {
             let failed = results.cases.iter().filter(|c| !c.is_done()).count();
             tracing::info!(cases = results.cases.len(), failed, out = %out.display(), "sweep complete");
+            // The results are written either way; a case that failed after its retries is a
+            // failure of the run, so that scripts and Slurm see it.
+            anyhow::ensure!(
+                failed == 0,
+                "{failed} of {} cases failed after their retries: their reasons are in {} and {}; the results of \
+                 the others are in {}",
+                results.cases.len(),
+                out.join("cases.csv").display(),
+                out.join("report.md").display(),
+                out.display()
+            );
             Ok(())
         }
         DispatchEnd::Interrupted { unfinished } => anyhow::bail!(
