@@ -155,9 +155,9 @@ fn dry_run_keys(sweep: &Path) -> BTreeSet<String> {
 }
 
 fn cases_csv_keys(dir: &Path) -> Vec<String> {
-    let (header, _) = read_csv(&dir.join("cases.csv"));
+    let (header, rows) = read_csv(&dir.join("cases.csv"));
     assert_eq!(header.first().map(String::as_str), Some("key"), "{header:?}");
-    cases_csv_column(dir, "key")
+    rows.into_iter().map(|mut r| r.swap_remove(0)).collect()
 }
 
 /// A column of cases.csv.
