@@ -218,4 +218,29 @@ fn trends_fail_loudly_without_carding_and_keep_every_case() {
         assert_eq!((r["carded"].clone(), r["tuft"].clone()), (Value::Bool(false), Value::from(0)));
         assert!(r["speed_rpm"].is_number() && r["gauge_thou"].is_number() && r["layer"].is_number());
     }
+
+    // Every third of layers 1..=7: layers 3 and 6 at each point.
+    let out = tuftsweep(&[
+        "trends",
+        "--tufts",
+        "1",
+        "--layers",
+        "7",
+        "--layer-step",
+        "3",
+        "--threads",
+        "1",
+        "--cases",
+        cases.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&cases).expect("cases written");
+    let layers: Vec<u64> =
+        text.lines().map(|l| serde_json::from_str::<Value>(l).unwrap()["layer"].as_u64().unwrap()).collect();
+    assert_eq!(layers, [3, 6].repeat(4));
+    for bad in ["0", "8"] {
+        let out = tuftsweep(&["trends", "--tufts", "1", "--layers", "7", "--layer-step", bad]);
+        assert_eq!(out.status.code(), Some(2), "--layer-step {bad}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("--layer-step must be 1..=7"), "--layer-step {bad}");
+    }
 }

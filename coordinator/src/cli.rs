@@ -81,6 +81,9 @@ enum Command {
         /// Layers (1..=N).
         #[arg(long, default_value_t = 50)]
         layers: u32,
+        /// Every K-th of those layers only: K, 2K, … (CI takes every second, to fit its time).
+        #[arg(long, default_value_t = 1)]
+        layer_step: u32,
         /// Threads.
         #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
         threads: usize,
@@ -251,8 +254,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             crate::run_cmd::run(&crate::run_cmd::plan(&args)?)
         }
         Command::Status { dir } => crate::run_cmd::status(&dir),
-        Command::Trends { tufts, layers, threads, config, json, cases } => {
-            crate::trends_cmd::run(config.as_deref(), tufts, layers, threads, json, cases.as_deref())
+        Command::Trends { tufts, layers, layer_step, threads, config, json, cases } => {
+            crate::trends_cmd::run(&crate::trends_cmd::Plan {
+                config: config.as_deref(),
+                tufts,
+                layers,
+                layer_step,
+                threads,
+                json,
+                cases: cases.as_deref(),
+            })
         }
         Command::Case { speed, gauge, tuft, layer, config, json, snapshot } => {
             let plan = crate::case_cmd::plan(config.as_deref(), speed, gauge, tuft, layer, json, snapshot)?;

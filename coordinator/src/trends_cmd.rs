@@ -1,4 +1,4 @@
-//! `tuftsweep trends`: MODEL.md §9's two trends over all layers of a few tufts, in-process.
+//! `tuftsweep trends`: MODEL.md §9's two trends over the layers of a few tufts, in-process.
 //!
 //! Mean W at 900 rpm must be below mean W at 500 rpm (8 thou), and mean W at 16 thou above mean
 //! W at 8 thou (700 rpm). Exit status 1 when a trend does not hold: that is a finding about the
@@ -46,10 +46,15 @@ pub struct PointMean {
 /// One case of the check: point index, tuft index, layer, result.
 pub type Case = (usize, usize, u32, CaseResult);
 
+/// The layers of the check: every `step`-th of 1..=`layers` (step, 2·step, …), all of them at step 1.
+pub fn layer_list(layers: u32, step: u32) -> Vec<u32> {
+    (1..=layers).filter(|k| k % step.max(1) == 0).collect()
+}
+
 /// Runs every (point, tuft, layer) case on `threads` threads; results in point, tuft, layer order.
-pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: u32, threads: usize) -> Vec<Case> {
+pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: &[u32], threads: usize) -> Vec<Case> {
     let jobs: Vec<(usize, usize, u32)> = (0..POINTS.len())
-        .flat_map(|p| (0..tufts.len()).flat_map(move |t| (1..=layers).map(move |k| (p, t, k))))
+        .flat_map(|p| (0..tufts.len()).flat_map(move |t| layers.iter().map(move |&k| (p, t, k))))
         .collect();
     crate::parallel::map(jobs.len(), threads, |i| {
         let (p, t, k) = jobs[i];
@@ -102,15 +107,27 @@ fn write_cases(path: &Path, results: &[Case]) -> anyhow::Result<()> {
     std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))
 }
 
+/// What `tuftsweep trends` is asked for.
+pub struct Plan<'a> {
+    /// A configuration file; the defaults otherwise.
+    pub config: Option<&'a Path>,
+    /// Tufts 0..tufts.
+    pub tufts: u32,
+    /// Layers 1..=layers …
+    pub layers: u32,
+    /// … every `layer_step`-th of them.
+    pub layer_step: u32,
+    /// Threads.
+    pub threads: usize,
+    /// One JSON object on stdout instead of the table.
+    pub json: bool,
+    /// Where to write every case's result, if anywhere.
+    pub cases: Option<&'a Path>,
+}
+
 /// `tuftsweep trends`.
-pub fn run(
-    config: Option<&Path>,
-    tufts: u32,
-    layers: u32,
-    threads: usize,
-    json: bool,
-    cases: Option<&Path>,
-) -> anyhow::Result<()> {
+pub fn run(plan: &Plan) -> anyhow::Result<()> {
+    let Plan { config, tufts, layers, layer_step, threads, json, cases } = *plan;
     let cfg = load_config(config)?;
     if tufts == 0 || tufts > cfg.tuft.tufts || layers == 0 || layers > cfg.machine.layers {
         return Err(anyhow::Error::new(BadInput).context(format!(
@@ -118,9 +135,13 @@ pub fn run(
             cfg.tuft.tufts, cfg.machine.layers
         )));
     }
+    if layer_step == 0 || layer_step > layers {
+        return Err(anyhow::Error::new(BadInput)
+            .context(format!("--layer-step must be 1..={layers} (the --layers value), found {layer_step}")));
+    }
     let start = std::time::Instant::now();
     let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i)).collect::<anyhow::Result<_>>()?;
-    let results = run_cases(&cfg, &made, layers, threads);
+    let results = run_cases(&cfg, &made, &layer_list(layers, layer_step), threads);
     if let Some(path) = cases {
         write_cases(path, &results)?;
     }
@@ -129,7 +150,7 @@ pub fn run(
     let mut out = std::io::stdout().lock();
     if json {
         let v = serde_json::json!({ "points": means, "speed_trend": speed_ok, "gauge_trend": gauge_ok,
-            "tufts": tufts, "layers": layers, "seconds": start.elapsed().as_secs_f64() });
+            "tufts": tufts, "layers": layers, "layer_step": layer_step, "seconds": start.elapsed().as_secs_f64() });
         writeln!(out, "{v}")?;
     } else {
         writeln!(out, "speed_rpm gauge_thou cases carded  mean_w   se_w  s/carded  max_pen  not_conv")?;
@@ -153,7 +174,7 @@ pub fn run(
         writeln!(out, "{} cases in {:.1} s", results.len(), start.elapsed().as_secs_f64())?;
     }
     if !(speed_ok && gauge_ok) {
-        anyhow::bail!("a trend of MODEL.md §9 does not hold over {tufts} tufts × {layers} layers (see the table)");
+        anyhow::bail!("a trend of MODEL.md §9 does not hold over {tufts} tufts × layers {layer_step}, {}, …, {layers} (see the table)", 2 * layer_step);
     }
     let broken: Vec<String> = results
         .iter()
