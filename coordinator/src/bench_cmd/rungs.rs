@@ -35,10 +35,9 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-7;
 /// friction directions, half the rotation limit (with room for the splits it asks for), and no
 /// scene reduction that can change a carded case (the layer rule is not one: a carded case is
 /// above the gauge either way). The rotation limit is the knob whose effect on mean W is
-/// resolved: at 700/8 mean W at 0.015 rad is 2.2 ± 0.7 pp above its value at 0.0075 (the
-/// default), and 0.00375 (half the default, at 1.7× its time) moves it by −0.2 ± 0.8 there,
-/// −1.4 ± 0.7 at 700/16 and −2.6 ± 0.5 at 500/8 (BENCHMARKS.md, "Halving the rotation limit
-/// again"): the reference is not converged in the step either.
+/// resolved: halving 0.0075 rad moved mean W by −2.6 ± 0.5 pp at 500/8, and halving the
+/// default, 0.00375, to the reference's 0.001875 (at 2× the steps) moved it by −0.4 ± 0.4 there
+/// (BENCHMARKS.md, "The default rotation limit: 0.00375").
 fn reference(c: &mut CaseConfig) {
     c.solver.tolerance = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;

@@ -120,15 +120,15 @@ pub struct Fidelity {
     pub baumgarte: f64,
     /// Two fibres touch when some segment pair has gap ≤ this × d_f [0.05, P].
     pub touching_tolerance: f64,
-    /// Largest turn of a segment in one step, rad [0.0075, R]: a sub-step is split into equal
+    /// Largest turn of a segment in one step, rad [0.00375, R]: a sub-step is split into equal
     /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
-    /// Mean W falls with it, and has not settled at 0.00375: at 700/8, 0.015 gave mean W 2.2 ±
-    /// 0.7 pp above 0.0075; halving again, to 0.00375 (1.7× the time), moved W by −0.2 ± 0.8
-    /// there, −1.4 ± 0.7 at 700/16 and −2.6 ± 0.5 at 500/8 (BENCHMARKS.md, "Halving the rotation
-    /// limit again"). Measured on tuft 0, layer 50: 0.1 gave overlaps of 0.56 d_f.
+    /// Mean W falls with it until about 0.00375: at 500/8, halving 0.0075 moved mean W by −2.6 ±
+    /// 0.5 pp and halving 0.00375 by −0.4 ± 0.4 (2× the steps); see BENCHMARKS.md, "The default
+    /// rotation limit: 0.00375", for the other points. Measured on tuft 0, layer 50: 0.1 gave
+    /// overlaps of 0.56 d_f.
     pub max_rotation_rad: f64,
-    /// Steps at most per sub-step [256, R]: with the rotation limit, the cap holds up to a spin
-    /// of 256 × 0.0075 rad per sub-step (about 68 rad/ms at 500 rpm).
+    /// Steps at most per sub-step [512, R]: with the rotation limit, the cap holds up to a spin
+    /// of 512 × 0.00375 rad per sub-step (about 68 rad/ms at 500 rpm).
     pub max_splits: u32,
     /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R]: the
     /// anchored point yields like a body 100 times a segment's mass, so that two anchored fibres
@@ -161,8 +161,8 @@ impl Default for Fidelity {
             contact_margin_mm: 0.1,
             baumgarte: 0.2,
             touching_tolerance: 0.05,
-            max_rotation_rad: 0.0075,
-            max_splits: 256,
+            max_rotation_rad: 0.00375,
+            max_splits: 512,
             anchor_compliance: 0.01,
             split_card_correction: true,
             allowed_overlap: 0.01,
@@ -222,7 +222,7 @@ mod tests {
                 f.overlap_correction,
                 f.contact_rounds
             ),
-            (0.0075, 256, 0.01, true, 0.01, 0.8, 10)
+            (0.00375, 512, 0.01, true, 0.01, 0.8, 10)
         );
         let r = Reductions::default();
         assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);

@@ -69,22 +69,26 @@ fn nearly_parallel_fibres_in_contact_along_their_length() {
     assert!(s.fibres[1][1].v.x > s.params.feed_speed + 0.05, "B was not pushed");
 }
 
-/// Two parallel fibres two diameters apart, both across one tooth's path: the tooth hooks the
-/// first and drags it into the second, which it hooks a moment later, and the two turn about
-/// their hooks pressed together along their length (a clump on one tooth, as in a carded tuft).
-/// A single contact at the closest points of such a pair let them sink 0.26 d_f into each other
-/// here; the contacts at the ends of the facing stretch hold them apart.
+/// Two parallel fibres two diameters apart, both across the paths of a column's teeth: the
+/// column hooks the first and drags it into the second, which it hooks too, and the two turn
+/// about their hooks pressed together along their length (a clump on the teeth, as in a carded
+/// tuft). A single contact at the closest points of such a pair let them sink 0.26 d_f into each
+/// other here; the contacts at the ends of the facing stretch hold them apart. Which of the
+/// column's two teeth (y = 0 and 1) hooks which fibre depends on the step: at 0.0075 rad both hung
+/// on the tooth at y = 0, at 0.00375 the first fibre on the one at y = 1.
 #[test]
-fn parallel_fibres_hooked_by_one_tooth() {
+fn parallel_fibres_hooked_by_one_column() {
     let (p, t, d) = setup(0.25);
     let teeth = Teeth::new(2.0, t.tooth_speed, t.tooth_step, 1, (0.5, 0.5), 1.0, 0.5, 0.5 * d + tip_radius());
     let a = straight(Vector3::new(2.3, -1.2, 0.0), Vector3::new(0.0, 1.0, 0.0));
     let b = straight(Vector3::new(2.3 + 2.0 * d, -1.7, 0.0), Vector3::new(0.0, 1.0, 0.0));
     let p = SceneParams { drop_withdrawn_fibres: false, ..p };
-    let s = run_and_check("parallel, on one tooth", Scene::new(&[a, b], teeth, p), 60);
+    let s = run_and_check("parallel, on one column", Scene::new(&[a, b], teeth, p), 60);
     for r in &s.roles {
-        assert!(matches!(r, Role::Carded(h) if h.column == 0 && h.tooth == 0), "{r:?}");
+        assert!(matches!(r, Role::Carded(h) if h.column == 0), "{r:?}");
     }
+    // Pressed together: the two fibres are the only pair, so the deepest overlap is theirs.
+    assert!(s.invariants.penetration > 0.0, "the hooked fibres do not touch: {:?}", s.invariants);
 }
 
 /// Eight fibres lying across one segment of a ninth, which is driven up into them: many
