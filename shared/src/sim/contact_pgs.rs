@@ -14,7 +14,7 @@
 // than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::assemble::{ContactRows, FibreTerms};
 use crate::lcp::lemke::{self, LemkeParams};
@@ -41,8 +41,9 @@ struct Block {
     nd: usize,
     /// Local fibre index per side, None for a kinematic fibre.
     side: [Option<usize>; 2],
-    /// Per side and row k, G = A_f[:, seg] r_kᵀ (the fibre's velocity change per unit impulse).
-    g: [Vec<DVector<f64>>; 2],
+    /// Per side, rows k one after another, G = A_f[:, seg] r_kᵀ (the fibre's velocity change per
+    /// unit impulse, 6 N_s values a row).
+    g: [Vec<f64>; 2],
     /// The block's own matrix `[W_cc E; μ −Eᵀ 0]`, dense.
     m: Matrix,
 }
@@ -79,8 +80,11 @@ pub fn solve(
             None => Vec::new(),
             Some(_) => {
                 let a = &f.dynamics[ct.fibre[s]].a;
-                let o = 6 * ct.segment[s];
-                ct.rows[s].iter().map(|r| a.columns(o, 6) * DVector::from_column_slice(r)).collect()
+                let mut g = vec![0.0; a.nrows() * ct.rows[s].len()];
+                for (r, out) in ct.rows[s].iter().zip(g.chunks_exact_mut(a.nrows())) {
+                    columns_times(a, 6 * ct.segment[s], r, out);
+                }
+                g
             }
         });
         let b = nd + 2;
@@ -94,7 +98,8 @@ pub fn solve(
                         if side[sa].is_none() || ct.fibre[sa] != ct.fibre[sb] {
                             continue;
                         }
-                        let (r, x, o) = (&ct.rows[sa][k], &g[sb][l], 6 * ct.segment[sa]);
+                        let dof = f.dynamics[ct.fibre[sb]].a.nrows();
+                        let (r, x, o) = (&ct.rows[sa][k], &g[sb][l * dof..], 6 * ct.segment[sa]);
                         v += (0..6).map(|i| r[i] * x[o + i]).sum::<f64>();
                     }
                 }
@@ -141,10 +146,11 @@ pub fn solve(
         for bl in &blocks {
             for s in 0..2 {
                 let Some(lf) = bl.side[s] else { continue };
-                for (k, g) in bl.g[s].iter().enumerate() {
+                let dof = nu[lf].len();
+                for (k, g) in bl.g[s].chunks_exact(dof).enumerate() {
                     let zk = z[bl.at + k];
                     if zk != 0.0 {
-                        nu[lf].axpy(zk, g, 1.0);
+                        axpy(zk, g, nu[lf].as_mut_slice());
                     }
                 }
             }
@@ -184,10 +190,11 @@ pub fn solve(
             }
             for s in 0..2 {
                 let Some(lf) = bl.side[s] else { continue };
-                for (k, g) in bl.g[s].iter().enumerate() {
+                let dof = nu[lf].len();
+                for (k, g) in bl.g[s].chunks_exact(dof).enumerate() {
                     let dz = ws.z[k] - z[bl.at + k];
                     if dz != 0.0 {
-                        nu[lf].axpy(dz, g, 1.0);
+                        axpy(dz, g, nu[lf].as_mut_slice());
                     }
                 }
             }
@@ -207,6 +214,28 @@ pub fn solve(
     all_w(&nu, &z, &mut w);
     let error = natural_map_error(&z, &w, scale);
     Outcome { z, error, sweeps }
+}
+
+/// `out = a[:, o..o + 6] r`, column by column in nalgebra's order (`gemv`), so that the values
+/// are those of the matrix product to the last bit, without its two allocations.
+fn columns_times(a: &DMatrix<f64>, o: usize, r: &[f64; 6], out: &mut [f64]) {
+    let n = a.nrows();
+    let col = |j: usize| &a.as_slice()[(o + j) * n..(o + j + 1) * n];
+    for (y, &x) in out.iter_mut().zip(col(0)) {
+        *y = x * r[0];
+    }
+    for (j, &rj) in r.iter().enumerate().skip(1) {
+        for (y, &x) in out.iter_mut().zip(col(j)) {
+            *y += x * rj;
+        }
+    }
+}
+
+/// `y += a x`, as nalgebra's `axpy(a, x, 1)` rounds it.
+fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (y, &x) in y.iter_mut().zip(x) {
+        *y += a * x;
+    }
 }
 
 #[cfg(test)]
@@ -241,6 +270,26 @@ mod tests {
         assert!(r.error <= tol);
         for (a, b) in out.z.iter().zip(&r.z) {
             assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
+        }
+    }
+
+    /// The hand-written product rounds as nalgebra's does, to the bit, so that the precomputed
+    /// G (and every case's result) is what the matrix product gave; the same for `axpy`.
+    #[test]
+    fn the_column_product_and_axpy_are_nalgebras_to_the_bit() {
+        let mut rng = crate::rng::Rng::new(7);
+        let a = DMatrix::from_fn(18, 18, |_, _| rng.range(-3.0, 3.0) * 10f64.powi((rng.uniform() * 12.0) as i32 - 6));
+        for o in [0, 6, 12] {
+            let r: [f64; 6] = std::array::from_fn(|_| rng.range(-1.0, 1.0));
+            let mut out = vec![0.0; 18];
+            columns_times(&a, o, &r, &mut out);
+            let expect = a.columns(o, 6) * DVector::from_column_slice(&r);
+            assert_eq!(out.as_slice(), expect.as_slice(), "columns {o}..{}", o + 6);
+            let (mut y, mut e) = (out.clone(), expect.clone());
+            let x = a.column(o).into_owned();
+            axpy(0.37, x.as_slice(), &mut y);
+            e.axpy(0.37, &x, 1.0);
+            assert_eq!(y.as_slice(), e.as_slice());
         }
     }
 
