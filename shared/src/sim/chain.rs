@@ -13,7 +13,10 @@
 //! where `p` is the generalised contact impulse on the fibre. Drift is corrected by Baumgarte:
 //! `b = target − (γ_B / h) C(q)`.
 
-use nalgebra::{DMatrix, DVector, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::allocator::Allocator;
+use nalgebra::{
+    Const, DMatrix, DVector, DefaultAllocator, Dim, Dyn, Matrix3, OMatrix, OVector, SMatrix, SVector, Vector3,
+};
 
 /// The state of one rigid segment.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -166,7 +169,15 @@ fn skew(r: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Stacks the velocities of a chain into one vector `[v_0, ω_0, v_1, ω_1, …]`.
 pub fn velocity_vector(segs: &[SegmentState]) -> DVector<f64> {
-    let mut out = DVector::zeros(6 * segs.len());
+    velocity_vector_in(segs, Dyn(6 * segs.len()))
+}
+
+/// [`velocity_vector`] in a vector of dimension `n` (= 6 N_s).
+fn velocity_vector_in<D: Dim>(segs: &[SegmentState], n: D) -> OVector<f64, D>
+where
+    DefaultAllocator: Allocator<D>,
+{
+    let mut out = OVector::<f64, D>::zeros_generic(n, Const::<1>);
     for (k, s) in segs.iter().enumerate() {
         out.fixed_rows_mut::<3>(6 * k).copy_from(&s.v);
         out.fixed_rows_mut::<3>(6 * k + 3).copy_from(&s.w);
@@ -184,13 +195,26 @@ pub fn set_velocities(segs: &mut [SegmentState], nu: &DVector<f64>) {
 
 /// The unconstrained inverse mass, spin about each axis dropped.
 fn inverse_mass(segs: &[SegmentState], m: &SegmentInertia) -> DMatrix<f64> {
-    let n = 6 * segs.len();
-    let mut minv = DMatrix::zeros(n, n);
+    let n = Dyn(6 * segs.len());
+    inverse_mass_in(segs, m, n)
+}
+
+/// `(I − a aᵀ) / I⊥`: a segment's rotational inverse inertia, spin about its axis `a` dropped.
+fn rotational_inverse_inertia(axis: &Vector3<f64>, inertia_perp: f64) -> Matrix3<f64> {
+    (Matrix3::identity() - axis * axis.transpose()) / inertia_perp
+}
+
+/// [`inverse_mass`] in a matrix of dimension `n` (= 6 N_s): dynamic, or fixed for three segments.
+fn inverse_mass_in<D: Dim>(segs: &[SegmentState], m: &SegmentInertia, n: D) -> OMatrix<f64, D, D>
+where
+    DefaultAllocator: Allocator<D, D>,
+{
+    let mut minv = OMatrix::<f64, D, D>::zeros_generic(n, n);
     for (k, s) in segs.iter().enumerate() {
         for i in 0..3 {
             minv[(6 * k + i, 6 * k + i)] = 1.0 / m.mass;
         }
-        let rot = (Matrix3::identity() - s.axis * s.axis.transpose()) / m.inertia_perp;
+        let rot = rotational_inverse_inertia(&s.axis, m.inertia_perp);
         minv.fixed_view_mut::<3, 3>(6 * k + 3, 6 * k + 3).copy_from(&rot);
     }
     minv
@@ -214,34 +238,41 @@ pub fn chain_dynamics(
     anchor_compliance: f64,
 ) -> ChainDynamics {
     let joints = segs.len().saturating_sub(1);
+    let compliance = anchor_compliance / m.mass;
+    if segs.len() == 3 {
+        return eliminate_three(segs, m, anchor, h, baumgarte, compliance);
+    }
     let minv = inverse_mass(segs, m);
     let nu = velocity_vector(segs);
     if joints == 0 && anchor.is_none() {
         return ChainDynamics { a: minv, v_free: nu, v_bias: None };
     }
-    let (g, b, correction) = rows(segs, m, anchor, h, baumgarte);
-    let compliance = anchor_compliance / m.mass;
-    if segs.len() == 3 {
-        eliminate_three(&minv, &nu, &g, &b, correction, compliance)
-    } else {
-        eliminate(minv, nu, &g, &b, 3 * joints, correction, compliance)
-    }
+    let n = 6 * segs.len();
+    let rows_n = 3 * joints + if anchor.is_some() { 3 } else { 0 };
+    let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Dyn(rows_n), Dyn(n));
+    eliminate(minv, nu, &g, &b, 3 * joints, correction, compliance)
 }
 
 /// The bilateral rows `G ν = b` of a chain: 3 per joint, then 3 for the anchor if any, and the
 /// anchor's correction velocity (the part of its `b` beyond the target's velocity).
-fn rows(
+///
+/// `rows` × `n` is the shape of `G`: the rows above and 6 N_s, or more rows (left zero).
+#[allow(clippy::type_complexity)]
+fn rows<R: Dim, C: Dim>(
     segs: &[SegmentState],
     m: &SegmentInertia,
     anchor: Option<&Anchor>,
     h: f64,
     baumgarte: f64,
-) -> (DMatrix<f64>, DVector<f64>, Option<Vector3<f64>>) {
-    let n = 6 * segs.len();
+    rows: R,
+    n: C,
+) -> (OMatrix<f64, R, C>, OVector<f64, R>, Option<Vector3<f64>>)
+where
+    DefaultAllocator: Allocator<R, C> + Allocator<R>,
+{
     let joints = segs.len().saturating_sub(1);
-    let rows = 3 * joints + if anchor.is_some() { 3 } else { 0 };
-    let mut g = DMatrix::<f64>::zeros(rows, n);
-    let mut b = DVector::<f64>::zeros(rows);
+    let mut g = OMatrix::<f64, R, C>::zeros_generic(rows, n);
+    let mut b = OVector::<f64, R>::zeros_generic(rows, Const::<1>);
     let gain = baumgarte / h;
     for k in 0..joints {
         let (r1, r2) = (0.5 * m.length * segs[k].axis, -0.5 * m.length * segs[k + 1].axis);
@@ -316,18 +347,19 @@ fn eliminate(
 /// matrices (18 velocities, 6 joint rows, 3 anchor rows): the same formulas without a heap
 /// allocation or a general matrix product per step.
 fn eliminate_three(
-    minv: &DMatrix<f64>,
-    nu: &DVector<f64>,
-    g: &DMatrix<f64>,
-    b: &DVector<f64>,
-    correction: Option<Vector3<f64>>,
+    segs: &[SegmentState],
+    m: &SegmentInertia,
+    anchor: Option<&Anchor>,
+    h: f64,
+    baumgarte: f64,
     compliance: f64,
 ) -> ChainDynamics {
     type M18 = SMatrix<f64, 18, 18>;
-    let minv = M18::from_column_slice(minv.as_slice());
-    let nu = SVector::<f64, 18>::from_column_slice(nu.as_slice());
-    let gj = SMatrix::<f64, 6, 18>::from_fn(|i, j| g[(i, j)]);
-    let bj = SVector::<f64, 6>::from_fn(|i, _| b[i]);
+    let minv: M18 = inverse_mass_in(segs, m, Const::<18>);
+    let nu: SVector<f64, 18> = velocity_vector_in(segs, Const::<18>);
+    let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Const::<9>, Const::<18>);
+    let gj = g.fixed_rows::<6>(0).into_owned();
+    let bj = b.fixed_rows::<6>(0).into_owned();
     let gm = gj * minv;
     let dynamic = |a: &M18, v: &SVector<f64, 18>, bias: Option<SVector<f64, 18>>| ChainDynamics {
         a: DMatrix::from_column_slice(18, 18, a.as_slice()),
@@ -339,8 +371,8 @@ fn eliminate_three(
     let mut a = minv - gm.transpose() * chol.solve(&gm);
     let mut v_bias = None;
     if let Some(correction) = correction {
-        let ga = SMatrix::<f64, 3, 18>::from_fn(|i, j| g[(6 + i, j)]);
-        let ba = SVector::<f64, 3>::from_fn(|i, _| b[6 + i]);
+        let ga = g.fixed_rows::<3>(6).into_owned();
+        let ba = b.fixed_rows::<3>(6).into_owned();
         let ag = a * ga.transpose();
         let sa = ga * ag + Matrix3::identity() * compliance;
         if let Some(ca) = sa.cholesky() {
@@ -384,7 +416,8 @@ mod tests {
             let d = chain_dynamics(&segs, &m, a, 0.01, 0.2, 0.01);
             let minv = inverse_mass(&segs, &m);
             let nu = velocity_vector(&segs);
-            let (g, b, correction) = rows(&segs, &m, a, 0.01, 0.2);
+            let n_rows = 6 + if a.is_some() { 3 } else { 0 };
+            let (g, b, correction) = rows(&segs, &m, a, 0.01, 0.2, Dyn(n_rows), Dyn(18));
             let e = eliminate(minv, nu, &g, &b, 6, correction, 0.01 / m.mass);
             assert!((&d.a - &e.a).amax() <= 1e-12 * e.a.amax(), "{}", (&d.a - &e.a).amax());
             assert!((&d.v_free - &e.v_free).amax() <= 1e-12 * e.v_free.amax().max(1.0));
