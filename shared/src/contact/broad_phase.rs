@@ -139,7 +139,41 @@ pub fn candidate_pairs(segments: &[Segment], pad: f64, cell: f64) -> Vec<(usize,
 /// segments only (a scene where few fibres move pays for those few).
 pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell: f64) -> Vec<(usize, usize)> {
     let boxes: Vec<Aabb> = segments.iter().map(|s| Aabb::of(s, pad)).collect();
-    let grid = Grid::new(&boxes, cell);
+    let queries = active.iter().filter(|&&a| a).count();
+    let mut pairs = if queries <= DIRECT_QUERIES {
+        pairs_direct(segments, &boxes, active)
+    } else {
+        pairs_by_grid(segments, &boxes, active, cell)
+    };
+    pairs.sort_unstable();
+    pairs
+}
+
+/// Up to this many active segments, each is tested against every box rather than through a grid:
+/// building the grid costs more than a few dozen direct queries (the near list's refreshes look
+/// for a few dozen of a tuft's 600 segments a step; measured, BENCHMARKS.md "A cheaper step").
+const DIRECT_QUERIES: usize = 64;
+
+/// The pairs of `candidate_pairs_of`, unsorted, by testing each active box against every box.
+fn pairs_direct(segments: &[Segment], boxes: &[Aabb], active: &[bool]) -> Vec<(usize, usize)> {
+    let mut pairs = Vec::new();
+    for (i, bi) in boxes.iter().enumerate().filter(|&(i, b)| active[i] && b.finite()) {
+        for (j, bj) in boxes.iter().enumerate() {
+            // A pair of two active segments is found from both; keep it from the lower.
+            if j == i || (active[j] && j < i) || !bj.finite() {
+                continue;
+            }
+            if bi.overlaps(bj) && !adjacent(&segments[i], &segments[j]) {
+                pairs.push((i.min(j), i.max(j)));
+            }
+        }
+    }
+    pairs
+}
+
+/// The pairs of `candidate_pairs_of`, unsorted, through a uniform grid of boxes.
+fn pairs_by_grid(segments: &[Segment], boxes: &[Aabb], active: &[bool], cell: f64) -> Vec<(usize, usize)> {
+    let grid = Grid::new(boxes, cell);
     let mut pairs = Vec::new();
     // `seen[j] == i + 1`: j already met while querying i (a pair shares several cells).
     let mut seen = vec![0u32; boxes.len()];
@@ -159,7 +193,6 @@ pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell:
             }
         });
     }
-    pairs.sort_unstable();
     pairs
 }
 
@@ -242,6 +275,34 @@ mod tests {
             assert!(!expect.is_empty());
             for cell in [0.3, 1.0, 5.0] {
                 assert_eq!(candidate_pairs_of(&scene, &active, 0.05, cell), expect, "seed {seed}, cell {cell}");
+            }
+        }
+    }
+
+    /// The direct queries and the grid find the same pairs, for any subset of queries (the
+    /// public function picks one by the subset's size), with far and non-finite segments present.
+    #[test]
+    fn direct_queries_find_the_grids_pairs() {
+        for seed in 0..5 {
+            let mut scene = random_scene(seed, 60);
+            let far = Vector3::new(1e7, -3e6, 5e5);
+            scene.push(Segment { fibre: 999, index: 0, a: far, b: far + Vector3::x() });
+            scene.push(Segment {
+                fibre: 1000,
+                index: 0,
+                a: Vector3::repeat(f64::NAN),
+                b: Vector3::repeat(f64::INFINITY),
+            });
+            let boxes: Vec<Aabb> = scene.iter().map(|s| Aabb::of(s, 0.05)).collect();
+            let mut r = Rng::new(seed + 200);
+            for share in [0.02, 0.2, 1.0] {
+                let active: Vec<bool> = scene.iter().map(|_| r.uniform() < share).collect();
+                let (mut direct, mut grid) =
+                    (pairs_direct(&scene, &boxes, &active), pairs_by_grid(&scene, &boxes, &active, 1.0));
+                direct.sort_unstable();
+                grid.sort_unstable();
+                assert!(share < 0.1 || !grid.is_empty());
+                assert_eq!(direct, grid, "seed {seed}, share {share}");
             }
         }
     }

@@ -146,8 +146,11 @@ const GRIP_CORRECTION_SPEEDS: f64 = 4.0;
 pub const NEW_OVERLAP_RETRY: f64 = 0.05;
 
 /// How far beyond the contact distance (2 r + margin) the near list looks when it is built: a
-/// segment is looked for anew once it has moved (factor − 1) / 2 of that distance.
-const NEAR_REACH: f64 = 3.0;
+/// segment is looked for anew once it has moved (factor − 1) / 2 of that distance. The list
+/// only narrows the search (the contacts found do not depend on it); 4–6 cost least, measured
+/// (3, the earlier value, re-listed about 40 of 600 segments in 9 steps of 10; BENCHMARKS.md,
+/// "A cheaper step").
+const NEAR_REACH: f64 = 5.0;
 
 fn lap(t: &mut Instant) -> f64 {
     let now = Instant::now();
