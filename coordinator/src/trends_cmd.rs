@@ -51,6 +51,15 @@ pub fn layer_list(layers: u32, step: u32) -> Vec<u32> {
     (1..=layers).filter(|k| k % step.max(1) == 0).collect()
 }
 
+/// A list of layers for a message: every one when there are at most three, else the first two,
+/// an ellipsis and the last.
+fn describe_layers(layers: &[u32]) -> String {
+    match layers {
+        [a, b, .., z] if layers.len() > 3 => format!("{a}, {b}, …, {z}"),
+        _ => layers.iter().map(u32::to_string).collect::<Vec<_>>().join(", "),
+    }
+}
+
 /// Runs every (point, tuft, layer) case on `threads` threads; results in point, tuft, layer order.
 pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: &[u32], threads: usize) -> Vec<Case> {
     let jobs: Vec<(usize, usize, u32)> = (0..POINTS.len())
@@ -141,7 +150,8 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     }
     let start = std::time::Instant::now();
     let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i)).collect::<anyhow::Result<_>>()?;
-    let results = run_cases(&cfg, &made, &layer_list(layers, layer_step), threads);
+    let list = layer_list(layers, layer_step);
+    let results = run_cases(&cfg, &made, &list, threads);
     if let Some(path) = cases {
         write_cases(path, &results)?;
     }
@@ -174,7 +184,10 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         writeln!(out, "{} cases in {:.1} s", results.len(), start.elapsed().as_secs_f64())?;
     }
     if !(speed_ok && gauge_ok) {
-        anyhow::bail!("a trend of MODEL.md §9 does not hold over {tufts} tufts × layers {layer_step}, {}, …, {layers} (see the table)", 2 * layer_step);
+        anyhow::bail!(
+            "a trend of MODEL.md §9 does not hold over {tufts} tufts × layers {} (see the table)",
+            describe_layers(&list)
+        );
     }
     let broken: Vec<String> = results
         .iter()
@@ -196,4 +209,20 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The failure message names the layers the check ran, however the step falls.
+    #[test]
+    fn the_layers_are_described_as_run() {
+        assert_eq!(describe_layers(&layer_list(50, 2)), "2, 4, …, 50");
+        assert_eq!(describe_layers(&layer_list(50, 1)), "1, 2, …, 50");
+        assert_eq!(describe_layers(&layer_list(50, 30)), "30");
+        assert_eq!(describe_layers(&layer_list(50, 20)), "20, 40");
+        assert_eq!(describe_layers(&layer_list(10, 3)), "3, 6, 9");
+        assert_eq!(describe_layers(&layer_list(50, 12)), "12, 24, …, 48");
+    }
 }
