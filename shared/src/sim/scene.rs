@@ -152,6 +152,11 @@ pub const NEW_OVERLAP_RETRY: f64 = 0.05;
 /// "A cheaper step").
 const NEAR_REACH: f64 = 5.0;
 
+/// A stacked velocity vector's segments as (v, ω) pairs.
+fn segment_velocities(nu: &DVector<f64>) -> impl Iterator<Item = (Vector3<f64>, Vector3<f64>)> + '_ {
+    nu.as_slice().chunks(6).map(|c| (Vector3::new(c[0], c[1], c[2]), Vector3::new(c[3], c[4], c[5])))
+}
+
 fn lap(t: &mut Instant) -> f64 {
     let now = Instant::now();
     let s = (now - *t).as_secs_f64();
@@ -216,7 +221,7 @@ impl Scene {
             // Pairs are looked at within the margin (per sub-step, so scaled to this step),
             // widened to what two of the fastest points can close in the step (with a reserve for
             // what the solve adds).
-            let v_max = self.fastest_point(self.fibres.iter().map(|c| velocity_vector(c)).collect::<Vec<_>>().iter());
+            let v_max = self.fastest_point(self.fibres.iter().flatten().map(|s| (s.v, s.w)));
             self.margin = (self.params.margin * self.h / h_sub).max(2.5 * v_max * self.h);
             // What a step changes, to take it again (`withdraw` reads the last step's pairs before
             // `solve` rebuilds them).
@@ -264,15 +269,10 @@ impl Scene {
     }
 
     /// The largest speed relative to the feed of a segment's point (centre speed plus half a
-    /// segment's length times the spin) under the fibres' velocities `nu`, mm/ms.
-    fn fastest_point<'v>(&self, nu: impl Iterator<Item = &'v DVector<f64>>) -> f64 {
+    /// segment's length times the spin) of segments with velocities (v, ω), mm/ms.
+    fn fastest_point(&self, velocities: impl Iterator<Item = (Vector3<f64>, Vector3<f64>)>) -> f64 {
         let (l, feed) = (self.params.inertia.length, self.params.feed_speed);
-        nu.flat_map(|v| {
-            v.as_slice().chunks(6).map(move |c| {
-                Vector3::new(c[0] - feed, c[1], c[2]).norm() + 0.5 * l * Vector3::new(c[3], c[4], c[5]).norm()
-            })
-        })
-        .fold(0.0, f64::max)
+        velocities.map(|(v, w)| Vector3::new(v.x - feed, v.y, v.z).norm() + 0.5 * l * w.norm()).fold(0.0, f64::max)
     }
 
     /// One step of length `self.h`; returns the largest rotation of a segment in it, rad, and the
@@ -616,7 +616,7 @@ impl Scene {
             let mut skip = moving.clone();
             // Velocities the solve gave that outrun the margin (a fibre struck by a carded one)
             // need a wider look: every moving fibre's pairs again, within the wider margin.
-            let needed = 2.0 * self.fastest_point(nu.iter()) * p.h;
+            let needed = 2.0 * self.fastest_point(nu.iter().flat_map(segment_velocities)) * p.h;
             if needed > self.margin {
                 self.margin = 1.25 * needed;
                 fresh.clone_from(&now);
