@@ -185,6 +185,11 @@ where
     out
 }
 
+/// A stacked velocity vector's segments as (v, ω) pairs: [`velocity_vector`] read back.
+pub fn segment_velocities(nu: &DVector<f64>) -> impl Iterator<Item = (Vector3<f64>, Vector3<f64>)> + '_ {
+    nu.as_slice().chunks(6).map(|c| (Vector3::new(c[0], c[1], c[2]), Vector3::new(c[3], c[4], c[5])))
+}
+
 /// Writes a stacked velocity vector back into the chain.
 pub fn set_velocities(segs: &mut [SegmentState], nu: &DVector<f64>) {
     for (k, s) in segs.iter_mut().enumerate() {

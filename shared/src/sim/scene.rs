@@ -19,8 +19,8 @@ use nalgebra::{DVector, Vector3};
 
 use super::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms};
 use super::chain::{
-    chain_dynamics, joint_points, joint_separation, project_joints, set_velocities, velocity_vector, Anchor,
-    ChainDynamics, SegmentInertia, SegmentState,
+    chain_dynamics, joint_points, joint_separation, project_joints, segment_velocities, set_velocities,
+    velocity_vector, Anchor, ChainDynamics, SegmentInertia, SegmentState,
 };
 use super::contact_pgs;
 use super::islands::{cone_excess, island_is_static, islands};
@@ -151,11 +151,6 @@ pub const NEW_OVERLAP_RETRY: f64 = 0.05;
 /// (3, the earlier value, re-listed about 40 of 600 segments in 9 steps of 10; BENCHMARKS.md,
 /// "A cheaper step").
 const NEAR_REACH: f64 = 5.0;
-
-/// A stacked velocity vector's segments as (v, ω) pairs.
-fn segment_velocities(nu: &DVector<f64>) -> impl Iterator<Item = (Vector3<f64>, Vector3<f64>)> + '_ {
-    nu.as_slice().chunks(6).map(|c| (Vector3::new(c[0], c[1], c[2]), Vector3::new(c[3], c[4], c[5])))
-}
 
 fn lap(t: &mut Instant) -> f64 {
     let now = Instant::now();
@@ -290,11 +285,7 @@ impl Scene {
         // `solve` times its own detect (of fibres set moving by a solve), assemble and solve parts.
         let nu = self.solve(&mut dynamics, candidates, moving);
         let _ = lap(&mut clock);
-        let turned = nu
-            .iter()
-            .flat_map(|v| v.as_slice().chunks(6).map(|c| Vector3::new(c[3], c[4], c[5]).norm()))
-            .fold(0.0, f64::max)
-            * self.h;
+        let turned = nu.iter().flat_map(|v| segment_velocities(v).map(|(_, w)| w.norm())).fold(0.0, f64::max) * self.h;
         let split = |f: usize| self.params.split_card_correction && matches!(self.roles[f], Role::Carded(_));
         let bias: Vec<Option<&DVector<f64>>> =
             dynamics.iter().enumerate().map(|(f, d)| d.v_bias.as_ref().filter(|_| split(f))).collect();
@@ -472,14 +463,7 @@ impl Scene {
     /// Which fibres move relative to the feed with velocities `nu`.
     fn moving(&self, nu: &[&DVector<f64>]) -> Vec<bool> {
         let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
-        nu.iter()
-            .map(|v| {
-                v.as_slice().chunks(6).any(|c| {
-                    (Vector3::new(c[0], c[1], c[2]) - feed).norm() > 1e-9
-                        || Vector3::new(c[3], c[4], c[5]).norm() > 1e-9
-                })
-            })
-            .collect()
+        nu.iter().map(|v| segment_velocities(v).any(|(sv, w)| (sv - feed).norm() > 1e-9 || w.norm() > 1e-9)).collect()
     }
 
     /// Candidate contacts within the margin, with rows, for the pairs with a fibre in `mask` and
