@@ -2,6 +2,8 @@
 //! statistics and wire types. The binaries (`tuftsweep`, `tuftsweep-worker`) stay thin and
 //! call into this crate.
 
+#[cfg(test)]
+mod alloc_count;
 pub mod config;
 pub mod contact;
 pub mod evaluate;

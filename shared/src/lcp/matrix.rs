@@ -20,6 +20,13 @@ impl DenseMatrix {
         Self { nrows, ncols, data: vec![0.0; nrows * ncols] }
     }
 
+    /// Makes this a zero `nrows` × `ncols` matrix, in the storage it has when that is enough.
+    pub fn reset(&mut self, nrows: usize, ncols: usize) {
+        (self.nrows, self.ncols) = (nrows, ncols);
+        self.data.clear();
+        self.data.resize(nrows * ncols, 0.0);
+    }
+
     /// Wraps column-major data; `None` when the length does not match.
     pub fn from_col_major(nrows: usize, ncols: usize, data: Vec<Real>) -> Option<Self> {
         (data.len() == nrows * ncols).then_some(Self { nrows, ncols, data })

@@ -16,9 +16,17 @@
 //! persists); a deeper one is corrected by the fraction `baumgarte` per step [R].
 
 use nalgebra::{DMatrix, DVector, Vector3};
+use smallvec::SmallVec;
 
 use super::chain::{ChainDynamics, SegmentState};
 use crate::lcp::{CscMatrix, Lcp, Matrix};
+
+/// One side's rows of a contact: inline up to the default's normal and 4 friction directions, so
+/// that a sub-step's hundreds of contacts allocate nothing; more directions spill to the heap.
+pub type Rows = SmallVec<[[f64; 6]; 5]>;
+
+/// One contact's block of unknowns `[p_n, β, γ]`, inline up to the default's 6.
+pub type Impulse = SmallVec<[f64; 6]>;
 
 /// One contact's Jacobian rows.
 #[derive(Clone, Debug, PartialEq)]
@@ -32,7 +40,7 @@ pub struct ContactRows {
     pub point: usize,
     /// Per side, the rows `[t, r × t]` (normal first, then the friction directions); side 0 with
     /// the minus sign, so that the sum is the velocity of side 1 relative to side 0.
-    pub rows: [Vec<[f64; 6]>; 2],
+    pub rows: [Rows; 2],
     /// Unit normal from side 0 to side 1.
     pub normal: Vector3<f64>,
     /// Gap φ, mm.
@@ -76,7 +84,7 @@ impl ContactRows {
     ) -> Self {
         let (t1, t2) = tangents(n, s[0].axis);
         let (r0, r1) = (p[0] - s[0].centre, p[1] - s[1].centre);
-        let mut rows = [Vec::with_capacity(directions + 1), Vec::with_capacity(directions + 1)];
+        let mut rows = [Rows::with_capacity(directions + 1), Rows::with_capacity(directions + 1)];
         let mut push = |t: Vector3<f64>| {
             rows[0].push(row(&r0, &t, -1.0));
             rows[1].push(row(&r1, &t, 1.0));

@@ -14,7 +14,7 @@
 // than zipped iterators here.
 #![allow(clippy::needless_range_loop)]
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 
 use super::assemble::{ContactRows, FibreTerms};
 use crate::lcp::lemke::{self, LemkeParams};
@@ -34,6 +34,7 @@ pub struct Outcome {
 }
 
 /// One contact's precomputed terms.
+#[derive(Clone, Debug)]
 struct Block {
     /// Offset of the block in z.
     at: usize,
@@ -41,15 +42,37 @@ struct Block {
     nd: usize,
     /// Local fibre index per side, None for a kinematic fibre.
     side: [Option<usize>; 2],
-    /// Per side, rows k one after another, G = A_f[:, seg] r_kᵀ (the fibre's velocity change per
-    /// unit impulse, 6 N_s values a row).
-    g: [Vec<f64>; 2],
-    /// The block's own matrix `[W_cc E; μ −Eᵀ 0]`, dense.
-    m: Matrix,
+    /// Per side, where its G starts in [`Workspace::g`]: rows k one after another, G = A_f[:, seg]
+    /// r_kᵀ (the fibre's velocity change per unit impulse, 6 N_s values a row).
+    g: [usize; 2],
+}
+
+/// What `solve_in` keeps from call to call: its buffers only, so that once they have grown to
+/// the largest island a sub-step's solves allocate nothing. No value carries over.
+#[derive(Clone, Debug, Default)]
+pub struct Workspace {
+    /// Per scene fibre, its local index (`usize::MAX` when not in the island).
+    local: Vec<usize>,
+    /// Per local fibre, the scene fibre.
+    fibres: Vec<usize>,
+    /// Per local fibre, where its velocities start in `nu`.
+    nu_at: Vec<usize>,
+    /// The local fibres' velocities, one after another.
+    nu: Vec<f64>,
+    blocks: Vec<Block>,
+    /// Every block's G, per side, one after another.
+    g: Vec<f64>,
+    /// Per block, its own matrix `[W_cc E; μ −Eᵀ 0]`, dense.
+    m: Vec<Matrix>,
+    w: Vec<f64>,
+    zeros: Vec<f64>,
+    wb: Vec<f64>,
+    local_q: Vec<f64>,
+    lemke: lemke::Workspace,
 }
 
 /// Solves the LCP of the contacts `island` from `z0` by block PGS to `tol`, at most
-/// `max_sweeps` sweeps.
+/// `max_sweeps` sweeps, with buffers of its own (see [`solve_in`]).
 pub fn solve(
     contacts: &[ContactRows],
     island: &[usize],
@@ -59,36 +82,62 @@ pub fn solve(
     tol: f64,
     max_sweeps: usize,
 ) -> Outcome {
+    solve_in(&mut Workspace::default(), contacts, island, f, offsets, z0, tol, max_sweeps)
+}
+
+/// [`solve`] in the buffers of `ws`; the answer does not depend on what `ws` held.
+#[allow(clippy::too_many_arguments)]
+pub fn solve_in(
+    ws: &mut Workspace,
+    contacts: &[ContactRows],
+    island: &[usize],
+    f: &FibreTerms<'_>,
+    offsets: &[f64],
+    z0: &[f64],
+    tol: f64,
+    max_sweeps: usize,
+) -> Outcome {
+    let Workspace { local, fibres, nu_at, nu, blocks, g, m: ms, w, zeros, wb, local_q, lemke: lws } = ws;
     // Local fibres, their velocity offsets (6 per segment) and free velocities.
-    let mut local = vec![usize::MAX; f.dynamics.len()];
-    let mut fibres: Vec<usize> = Vec::new();
+    local.clear();
+    local.resize(f.dynamics.len(), usize::MAX);
+    fibres.clear();
+    nu_at.clear();
+    let mut dofs = 0;
     for &c in island {
         for &fib in &contacts[c].fibre {
             if f.dynamic[fib] && local[fib] == usize::MAX {
                 local[fib] = fibres.len();
                 fibres.push(fib);
+                nu_at.push(dofs);
+                dofs += f.dynamics[fib].v_free.len();
             }
         }
     }
-    let mut blocks = Vec::with_capacity(island.len());
+    blocks.clear();
+    g.clear();
     let mut at = 0;
-    for &c in island {
+    for (bi, &c) in island.iter().enumerate() {
         let ct = &contacts[c];
         let nd = ct.rows[0].len() - 1;
         let side = [0, 1].map(|s| (f.dynamic[ct.fibre[s]]).then(|| local[ct.fibre[s]]));
-        let g = [0, 1].map(|s| match side[s] {
-            None => Vec::new(),
-            Some(_) => {
+        let mut g_at = [0; 2];
+        for s in 0..2 {
+            g_at[s] = g.len();
+            if side[s].is_some() {
                 let a = &f.dynamics[ct.fibre[s]].a;
-                let mut g = vec![0.0; a.nrows() * ct.rows[s].len()];
-                for (r, out) in ct.rows[s].iter().zip(g.chunks_exact_mut(a.nrows())) {
+                g.resize(g_at[s] + a.nrows() * ct.rows[s].len(), 0.0);
+                for (r, out) in ct.rows[s].iter().zip(g[g_at[s]..].chunks_exact_mut(a.nrows())) {
                     columns_times(a, 6 * ct.segment[s], r, out);
                 }
-                g
             }
-        });
+        }
         let b = nd + 2;
-        let mut m = DenseMatrix::zeros(b, b);
+        if bi == ms.len() {
+            ms.push(Matrix::Dense(DenseMatrix::zeros(b, b)));
+        }
+        let Matrix::Dense(m) = &mut ms[bi] else { unreachable!("the blocks' matrices are dense") };
+        m.reset(b, b);
         for k in 0..=nd {
             for l in 0..=nd {
                 // Σ over side pairs on one fibre of r_a[k] · G_b[l] at side a's segment.
@@ -99,7 +148,7 @@ pub fn solve(
                             continue;
                         }
                         let dof = f.dynamics[ct.fibre[sb]].a.nrows();
-                        let (r, x, o) = (&ct.rows[sa][k], &g[sb][l * dof..], 6 * ct.segment[sa]);
+                        let (r, x, o) = (&ct.rows[sa][k], &g[g_at[sb] + l * dof..], 6 * ct.segment[sa]);
                         v += (0..6).map(|i| r[i] * x[o + i]).sum::<f64>();
                     }
                 }
@@ -111,109 +160,121 @@ pub fn solve(
             m.set(nd + 1, k, -1.0);
         }
         m.set(nd + 1, 0, ct.mu);
-        blocks.push(Block { at, nd, side, g, m: Matrix::Dense(m) });
+        blocks.push(Block { at, nd, side, g: g_at });
         at += b;
     }
+    let (blocks, g, ms) = (&*blocks, &*g, &*ms);
     let n = at;
-    let free: Vec<&DVector<f64>> = fibres.iter().map(|&fib| &f.dynamics[fib].v_free).collect();
-    let kinematic = |fib: usize| &f.dynamics[fib].v_free;
-    let mut nu: Vec<DVector<f64>> = free.iter().map(|v| (*v).clone()).collect();
+    let free = |lf: usize| f.dynamics[fibres[lf]].v_free.as_slice();
+    let kinematic = |fib: usize| f.dynamics[fib].v_free.as_slice();
     let mut z: Vec<f64> = z0.iter().map(|&v| if v.is_finite() { v.max(0.0) } else { 0.0 }).collect();
     z.resize(n, 0.0);
 
     // w of block `bi` from the velocities `nu` and the block's own z (γ's and E's terms).
-    let block_w = |bi: usize, nu: &[DVector<f64>], z: &[f64], w: &mut [f64]| {
+    let block_w = |bi: usize, nu: &[f64], z: &[f64], w: &mut [f64]| {
         let (bl, ct) = (&blocks[bi], &contacts[island[bi]]);
         for k in 0..=bl.nd {
             let mut v = 0.0;
             for s in 0..2 {
                 let vel = match bl.side[s] {
-                    Some(lf) => &nu[lf],
+                    Some(lf) => &nu[nu_at[lf]..],
                     None => kinematic(ct.fibre[s]),
                 };
                 let (r, o) = (&ct.rows[s][k], 6 * ct.segment[s]);
-                v += r.iter().zip(&vel.as_slice()[o..o + 6]).map(|(a, b)| a * b).sum::<f64>();
+                v += r.iter().zip(&vel[o..o + 6]).map(|(a, b)| a * b).sum::<f64>();
             }
             w[k] = v + if k == 0 { offsets[island[bi]] } else { z[bl.at + bl.nd + 1] };
         }
         w[bl.nd + 1] = ct.mu * z[bl.at] - (1..=bl.nd).map(|k| z[bl.at + k]).sum::<f64>();
     };
+    let dof = |lf: usize| f.dynamics[fibres[lf]].v_free.len();
+    let push = |bl: &Block, dz: &dyn Fn(usize) -> f64, nu: &mut [f64]| add_g(bl, g, nu_at, &dof, dz, nu);
     // ν from scratch: ν_free + Σ G z.
-    let refresh = |nu: &mut Vec<DVector<f64>>, z: &[f64]| {
-        for (v, fr) in nu.iter_mut().zip(&free) {
-            v.copy_from(fr);
-        }
-        for bl in &blocks {
-            for s in 0..2 {
-                let Some(lf) = bl.side[s] else { continue };
-                let dof = nu[lf].len();
-                for (k, g) in bl.g[s].chunks_exact(dof).enumerate() {
-                    let zk = z[bl.at + k];
-                    if zk != 0.0 {
-                        axpy(zk, g, nu[lf].as_mut_slice());
-                    }
-                }
-            }
+    let set_free = |nu: &mut Vec<f64>| {
+        nu.clear();
+        (0..fibres.len()).for_each(|lf| nu.extend_from_slice(free(lf)));
+    };
+    let refresh = |nu: &mut Vec<f64>, z: &[f64]| {
+        set_free(nu);
+        for bl in blocks {
+            push(bl, &|k| z[bl.at + k], nu);
         }
     };
-    let all_w = |nu: &[DVector<f64>], z: &[f64], w: &mut [f64]| {
+    let all_w = |nu: &[f64], z: &[f64], w: &mut [f64]| {
         for (bi, bl) in blocks.iter().enumerate() {
             block_w(bi, nu, z, &mut w[bl.at..bl.at + bl.nd + 2]);
         }
     };
-    let mut w = vec![0.0; n];
+    w.clear();
+    w.resize(n, 0.0);
+    zeros.clear();
+    zeros.resize(n, 0.0);
     // q = w at z = 0, for the error's scale.
-    all_w(&free.iter().map(|v| (*v).clone()).collect::<Vec<_>>(), &vec![0.0; n], &mut w);
-    let scale = norm2(&w).max(1.0);
+    set_free(nu);
+    all_w(nu, zeros, w);
+    let scale = norm2(w).max(1.0);
     let skip_tol = 0.1 * tol * scale / (n.max(1) as f64).sqrt();
-    refresh(&mut nu, &z);
-    all_w(&nu, &z, &mut w);
-    let mut error = natural_map_error(&z, &w, scale);
-    let (params, mut ws, mut local_q) = (LemkeParams::default(), lemke::Workspace::default(), Vec::new());
-    let mut wb = Vec::new();
+    refresh(nu, &z);
+    all_w(nu, &z, w);
+    let mut error = natural_map_error(&z, w, scale);
+    let params = LemkeParams::default();
     let mut sweeps = 0;
     while error > tol && sweeps < max_sweeps {
         for (bi, bl) in blocks.iter().enumerate() {
             let b = bl.nd + 2;
             wb.clear();
             wb.resize(b, 0.0);
-            block_w(bi, &nu, &z, &mut wb);
+            block_w(bi, nu, &z, wb);
             let zb = &z[bl.at..bl.at + b];
-            if zb.iter().zip(&wb).all(|(&zi, &wi)| (zi - (zi - wi).max(0.0)).abs() <= skip_tol) {
+            if zb.iter().zip(wb.iter()).all(|(&zi, &wi)| (zi - (zi - wi).max(0.0)).abs() <= skip_tol) {
                 continue;
             }
+            let m = &ms[bi];
             local_q.clear();
-            local_q.extend((0..b).map(|i| wb[i] - (0..b).map(|j| bl.m.get(i, j) * zb[j]).sum::<f64>()));
-            let (termination, _) = lemke::solve_with(&bl.m, &local_q, &params, &mut ws);
+            local_q.extend((0..b).map(|i| wb[i] - (0..b).map(|j| m.get(i, j) * zb[j]).sum::<f64>()));
+            let (termination, _) = lemke::solve_with(m, local_q, &params, lws);
             if termination != crate::lcp::report::Termination::Converged {
                 continue;
             }
-            for s in 0..2 {
-                let Some(lf) = bl.side[s] else { continue };
-                let dof = nu[lf].len();
-                for (k, g) in bl.g[s].chunks_exact(dof).enumerate() {
-                    let dz = ws.z[k] - z[bl.at + k];
-                    if dz != 0.0 {
-                        axpy(dz, g, nu[lf].as_mut_slice());
-                    }
-                }
-            }
-            z[bl.at..bl.at + b].copy_from_slice(&ws.z);
+            push(bl, &|k| lws.z[k] - z[bl.at + k], nu);
+            z[bl.at..bl.at + b].copy_from_slice(&lws.z);
         }
         sweeps += 1;
         if sweeps % 20 == 0 {
-            refresh(&mut nu, &z);
+            refresh(nu, &z);
         }
-        all_w(&nu, &z, &mut w);
-        error = natural_map_error(&z, &w, scale);
+        all_w(nu, &z, w);
+        error = natural_map_error(&z, w, scale);
         if !error.is_finite() {
             break;
         }
     }
-    refresh(&mut nu, &z);
-    all_w(&nu, &z, &mut w);
-    let error = natural_map_error(&z, &w, scale);
+    refresh(nu, &z);
+    all_w(nu, &z, w);
+    let error = natural_map_error(&z, w, scale);
     Outcome { z, error, sweeps }
+}
+
+/// `nu += Σ_k G_k dz(k)` over the rows k of block `bl`'s sides, in row order (the fibres'
+/// velocity change of a change dz of its unknowns).
+fn add_g(
+    bl: &Block,
+    g: &[f64],
+    nu_at: &[usize],
+    dof: &dyn Fn(usize) -> usize,
+    dz: &dyn Fn(usize) -> f64,
+    nu: &mut [f64],
+) {
+    for s in 0..2 {
+        let Some(lf) = bl.side[s] else { continue };
+        let (o, dof) = (nu_at[lf], dof(lf));
+        for (k, gk) in g[bl.g[s]..bl.g[s] + dof * (bl.nd + 1)].chunks_exact(dof).enumerate() {
+            let d = dz(k);
+            if d != 0.0 {
+                axpy(d, gk, &mut nu[o..o + dof]);
+            }
+        }
+    }
 }
 
 /// `out = a[:, o..o + 6] r`, column by column in nalgebra's order (`gemv`), so that the values
@@ -244,6 +305,7 @@ mod tests {
     use crate::lcp::policy::solve_warm;
     use crate::lcp::SolveOptions;
     use crate::sim::assemble::{assemble, test_scene, TestScene};
+    use nalgebra::DVector;
 
     /// On a scene of three fibres with five contacts (one of a fibre with itself, one fibre
     /// kinematic, closing and separating contacts), the matrix-free answer is a certified
@@ -271,6 +333,46 @@ mod tests {
         for (a, b) in out.z.iter().zip(&r.z) {
             assert!((a - b).abs() <= 1e-6 * b.abs().max(1.0), "{a} vs {b}");
         }
+    }
+
+    /// A workspace that held a bigger island (and another scene's fibres) gives the answer a
+    /// fresh one gives, to the bit: nothing of an earlier solve carries over.
+    #[test]
+    fn a_used_workspace_answers_as_a_fresh_one() {
+        let offsets = [-0.5, 0.2, -0.3, 0.4, -0.1];
+        let mut ws = Workspace::default();
+        let mut islands: Vec<(TestScene, Vec<usize>)> = Vec::new();
+        for (vy, set) in
+            [([0.5, -0.5, 1.0], vec![0, 1, 2, 3, 4]), ([0.2, 0.1, -0.7], vec![3, 1]), ([0.5, -0.5, 1.0], vec![4])]
+        {
+            islands.push((test_scene(vy), set));
+        }
+        for (scene, set) in &islands {
+            let terms = FibreTerms { dynamics: &scene.dynamics, dynamic: &scene.dynamic };
+            let z0 = vec![0.01; 6 * set.len() - 1];
+            let used = solve_in(&mut ws, &scene.contacts, set, &terms, &offsets, &z0, 1e-10, 500);
+            let fresh = solve(&scene.contacts, set, &terms, &offsets, &z0, 1e-10, 500);
+            assert!(used.sweeps > 0 && used.z.iter().any(|&z| z > 0.0), "{used:?}");
+            assert_eq!(used, fresh, "island {set:?}");
+        }
+    }
+
+    /// Once a solve has grown the workspace, another solve of the island (from another start,
+    /// so the sweeps take other paths) allocates only its answer: the sweeps, the block
+    /// matrices and the blocks' Lemke solves run in the kept buffers.
+    #[test]
+    fn a_grown_workspace_solves_allocating_only_the_answer() {
+        let TestScene { dynamics, dynamic, contacts } = test_scene([0.5, -0.5, 1.0]);
+        let (set, offsets) = ([0, 1, 2, 3, 4], [-0.5, 0.2, -0.3, 0.4, -0.1]);
+        let terms = FibreTerms { dynamics: &dynamics, dynamic: &dynamic };
+        let mut ws = Workspace::default();
+        let first = solve_in(&mut ws, &contacts, &set, &terms, &offsets, &[], 1e-10, 500);
+        let z0 = vec![0.02; first.z.len()];
+        let before = crate::alloc_count::allocations();
+        let again = solve_in(&mut ws, &contacts, &set, &terms, &offsets, &z0, 1e-10, 500);
+        let made = crate::alloc_count::allocations() - before;
+        assert!(again.sweeps > 1 && again.error <= 1e-10, "{again:?}");
+        assert_eq!(made, 1, "the answer's z only");
     }
 
     /// The hand-written product rounds as nalgebra's does, to the bit, so that the precomputed

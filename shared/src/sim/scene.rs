@@ -16,8 +16,9 @@ use std::collections::BTreeMap;
 use std::time::Instant;
 
 use nalgebra::{DVector, Vector3};
+use smallvec::smallvec;
 
-use super::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms};
+use super::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms, Impulse};
 use super::chain::{
     chain_dynamics, joint_points, joint_separation, project_joints, segment_velocities, set_velocities,
     velocity_vector, Anchor, ChainDynamics, SegmentInertia, SegmentState,
@@ -96,7 +97,7 @@ pub struct Scene {
     /// The parameters.
     pub params: SceneParams,
     /// Impulses of the previous sub-step by contact (warm start and contact persistence).
-    warm: BTreeMap<ContactKey, Vec<f64>>,
+    warm: BTreeMap<ContactKey, Impulse>,
     /// Fibres ever hooked.
     pub ever_carded: Vec<bool>,
     /// Solver statistics so far.
@@ -115,6 +116,8 @@ pub struct Scene {
     pairs: Vec<Looked>,
     /// The near segment pairs, kept across steps (detection's broad phase).
     near: NearList,
+    /// The matrix-free PGS's buffers, kept across solves.
+    pgs: contact_pgs::Workspace,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far or the step
@@ -181,6 +184,7 @@ impl Scene {
             margin: 0.0,
             pairs: Vec::new(),
             near: NearList::default(),
+            pgs: contact_pgs::Workspace::default(),
             steps: 0,
             retried: 0,
             overlap_retries: 0,
@@ -552,8 +556,10 @@ impl Scene {
             .map(|c| self.warm.contains_key(&key(&cands[c])) || closing(&cands[c], offsets[c], &free))
             .collect();
         drop(free);
-        let mut z: Vec<Vec<f64>> =
-            cands.iter().map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| vec![0.0; c.block()])).collect();
+        let mut z: Vec<Impulse> = cands
+            .iter()
+            .map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| smallvec![0.0; c.block()]))
+            .collect();
         let mut nu: Vec<DVector<f64>> = dynamics.iter().map(|d| d.v_free.clone()).collect();
         for round in 0..p.max_rounds.max(1) {
             let set: Vec<usize> = (0..cands.len()).filter(|&c| active[c]).collect();
@@ -614,7 +620,7 @@ impl Scene {
                 self.times.detect += lap(&mut clock);
                 for ct in extra {
                     offsets.push(offset(&ct));
-                    z.push(vec![0.0; ct.block()]);
+                    z.push(smallvec![0.0; ct.block()]);
                     active.push(false);
                     cands.push(ct);
                 }
@@ -656,7 +662,7 @@ impl Scene {
         let mut z0 = z0.to_vec();
         let mut prior = Vec::new();
         if o.method == Method::Auto && o.pgs_warmup > 0 && o.pgs_warmup_contraction >= 1.0 {
-            let mf = contact_pgs::solve(cands, island, terms, offsets, &z0, o.tol, o.pgs_warmup);
+            let mf = contact_pgs::solve_in(&mut self.pgs, cands, island, terms, offsets, &z0, o.tol, o.pgs_warmup);
             let seconds = lap(clock);
             self.times.solve += seconds;
             let stage = Stage {
