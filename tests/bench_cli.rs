@@ -52,7 +52,7 @@ fn the_study_writes_its_rows_with_the_reference_exact_and_one_default() {
     assert_eq!((reference["point_error_pp"].as_str(), reference["case_rms_error_pp"].as_str()), ("0.0000", "0.0000"));
     assert_eq!(reference["pareto"], "true", "nothing is more exact than the reference");
     let worst: f64 = reference["solver_worst_error"].parse().expect("a number");
-    assert!(worst <= 1e-7 * (1.0 + 1e-9), "the reference solves to 1e-7: {worst}");
+    assert!(worst <= 1e-8 * (1.0 + 1e-9), "the reference solves to 1e-8: {worst}");
     for r in &rows {
         assert_eq!(r["cases"], "2");
         assert_eq!(r["not_converged"], "0", "{r:?}");

@@ -26,10 +26,13 @@ pub const CONTROL: &str = "control";
 /// The tightest solver tolerance of the reference. Not the 1e-10 the issue names: on a
 /// 200-fibre scene the matrix-free PGS stalls near 1e-7 (a drift between nearly redundant
 /// contacts) and the step falls back to the assembled LCP, where only Lemke's dense pivots
-/// finish (layer 42 at 700/8: 3.0 s at 1e-5, 5.2 s at 1e-6, 57.5 s at 1e-7, stopped after
-/// 6.5 min at 1e-8 with 92 % of it in Lemke; one Lemke solve of 3780 unknowns takes 49 s;
-/// BENCHMARKS.md, "Work against precision").
-pub const REFERENCE_TOLERANCE: f64 = 1e-7;
+/// finish. At the reference's other settings, three carded cases (500/8 tuft 7 layer 31,
+/// 700/8 6/16, 900/8 0/30) took 4.6–5.0× their 1e-7 time at 1e-8; at 1e-10 the one case
+/// measured took 26× and 3 of its solves still ended above 1e-10. In the study's 18 cases every
+/// 1e-8 solve converged (99 by a fall-back), and 1e-7 against 1e-8 moved W by the chaos floor
+/// (11.1 pp RMS a case) and the pooled mean by +1.4 ± 2.7 pp (BENCHMARKS.md, "The reference at
+/// 1e-8").
+pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 
 /// The reference fidelity: solver tolerance [`REFERENCE_TOLERANCE`], twice the sub-steps, 8
 /// friction directions, half the rotation limit (with room for the splits it asks for), and no
@@ -55,7 +58,7 @@ pub fn ladder() -> Vec<Rung> {
     vec![
         Rung {
             name: REFERENCE,
-            change: "tolerance 1e-7, 2x sub-steps, 8 directions, rotation limit / 2, no reductions",
+            change: "tolerance 1e-8, 2x sub-steps, 8 directions, rotation limit / 2, no reductions",
             apply: reference,
         },
         Rung { name: DEFAULT, change: "the shipped configuration", apply: |_| {} },
