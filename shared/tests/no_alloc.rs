@@ -1,51 +1,14 @@
 //! The FB Newton iteration loop must not allocate (SOLVER.md): count the allocations of a solve
 //! with a counting global allocator, after a first solve has sized every buffer.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use shared::lcp::fb_newton::{FbNewton, NewtonParams};
 use shared::lcp::generator::{friction_lcp, FrictionParams};
 use shared::lcp::{Factorisation, Lcp};
 
-struct Counting;
-
-thread_local! {
-    /// Allocations made by this thread (tests run in parallel threads; const-initialised, so
-    /// reading it never allocates).
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-fn count() -> usize {
-    ALLOCATIONS.with(Cell::get)
-}
-
-fn bump() {
-    // try_with: the allocator may run while this thread's locals are being torn down.
-    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
-}
-
-#[allow(unsafe_code)]
-// SAFETY: forwards to the system allocator unchanged; only counts calls.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: same contract as the caller's.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        bump();
-        // SAFETY: same contract as the caller's.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+// The counting global allocator the library's unit tests use, compiled into this test too.
+#[path = "../src/alloc_count.rs"]
+mod alloc_count;
+use alloc_count::allocations as count;
 
 /// Allocations of a solve of `lcp` with q perturbed (other pivots than the sizing solve),
 /// after a first solve of `lcp` itself has sized the buffers.
