@@ -17,6 +17,7 @@ use nalgebra::allocator::Allocator;
 use nalgebra::{
     Const, DMatrix, DVector, DefaultAllocator, Dim, Dyn, Matrix3, OMatrix, OVector, SMatrix, SVector, Vector3,
 };
+use smallvec::SmallVec;
 
 /// The state of one rigid segment.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,9 +67,10 @@ pub fn segments_from_points(points: &[Vector3<f64>], v: Vector3<f64>) -> Vec<Seg
 }
 
 /// The joint points of a chain for display and evaluation: the first end, the mid-points of
-/// each joint's two (nearly coincident) end points, the last end.
-pub fn joint_points(segs: &[SegmentState], l: f64) -> Vec<Vector3<f64>> {
-    let mut out = Vec::with_capacity(segs.len() + 1);
+/// each joint's two (nearly coincident) end points, the last end (inline for three segments:
+/// the scene asks for them per fibre per sub-step).
+pub fn joint_points(segs: &[SegmentState], l: f64) -> SmallVec<[Vector3<f64>; 4]> {
+    let mut out = SmallVec::with_capacity(segs.len() + 1);
     for (k, s) in segs.iter().enumerate() {
         let (a, b) = s.ends(l);
         if k == 0 {
@@ -136,7 +138,7 @@ pub fn project_joints(segs: &mut [SegmentState], l: f64) -> f64 {
         return drift;
     }
     // Chain from an origin P₀: c_k = P₀ + l Σ_{i<k} a_i + (l/2) a_k; P₀ keeps the mean centre.
-    let mut offsets = Vec::with_capacity(segs.len());
+    let mut offsets: SmallVec<[Vector3<f64>; 3]> = SmallVec::with_capacity(segs.len());
     let mut acc = Vector3::zeros();
     for s in segs.iter() {
         offsets.push(acc + 0.5 * l * s.axis);
@@ -245,7 +247,9 @@ pub fn chain_dynamics(
     let joints = segs.len().saturating_sub(1);
     let compliance = anchor_compliance / m.mass;
     if segs.len() == 3 {
-        return eliminate_three(segs, m, anchor, h, baumgarte, compliance);
+        let mut out = ChainDynamics { a: DMatrix::zeros(0, 0), v_free: DVector::zeros(0), v_bias: None };
+        eliminate_three(&mut out, segs, m, anchor, h, baumgarte, compliance);
+        return out;
     }
     let minv = inverse_mass(segs, m);
     let nu = velocity_vector(segs);
@@ -256,6 +260,48 @@ pub fn chain_dynamics(
     let rows_n = 3 * joints + if anchor.is_some() { 3 } else { 0 };
     let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Dyn(rows_n), Dyn(n));
     eliminate(minv, nu, &g, &b, 3 * joints, correction, compliance)
+}
+
+/// [`chain_dynamics`] into `out`, whose buffers a three-segment chain reuses (the scene keeps
+/// one per fibre across sub-steps, so the elimination allocates nothing).
+pub fn chain_dynamics_into(
+    out: &mut ChainDynamics,
+    segs: &[SegmentState],
+    m: &SegmentInertia,
+    anchor: Option<&Anchor>,
+    h: f64,
+    baumgarte: f64,
+    anchor_compliance: f64,
+) {
+    if segs.len() == 3 {
+        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass);
+    } else {
+        *out = chain_dynamics(segs, m, anchor, h, baumgarte, anchor_compliance);
+    }
+}
+
+type M18 = SMatrix<f64, 18, 18>;
+
+impl ChainDynamics {
+    /// Overwrites `self` with a three-segment chain's results, in its own buffers when they
+    /// have the shape already.
+    fn store(&mut self, a: &M18, v: &SVector<f64, 18>, bias: Option<&SVector<f64, 18>>) {
+        if self.a.shape() != (18, 18) {
+            self.a = DMatrix::zeros(18, 18);
+        }
+        self.a.copy_from_slice(a.as_slice());
+        if self.v_free.len() != 18 {
+            self.v_free = DVector::zeros(18);
+        }
+        self.v_free.copy_from_slice(v.as_slice());
+        if let (Some(b), Some(x)) = (bias, self.v_bias.as_mut()) {
+            if x.len() == 18 {
+                x.copy_from_slice(b.as_slice());
+                return;
+            }
+        }
+        self.v_bias = bias.map(|b| DVector::from_column_slice(b.as_slice()));
+    }
 }
 
 /// The bilateral rows `G ν = b` of a chain: 3 per joint, then 3 for the anchor if any, and the
@@ -350,28 +396,23 @@ fn eliminate(
 
 /// [`chain_dynamics`]'s two eliminations for the default fibre of three segments, in fixed-size
 /// matrices (18 velocities, 6 joint rows, 3 anchor rows): the same formulas without a heap
-/// allocation or a general matrix product per step.
+/// allocation or a general matrix product per step, stored into `out`.
 fn eliminate_three(
+    out: &mut ChainDynamics,
     segs: &[SegmentState],
     m: &SegmentInertia,
     anchor: Option<&Anchor>,
     h: f64,
     baumgarte: f64,
     compliance: f64,
-) -> ChainDynamics {
-    type M18 = SMatrix<f64, 18, 18>;
+) {
     let minv: M18 = inverse_mass_in(segs, m, Const::<18>);
     let nu: SVector<f64, 18> = velocity_vector_in(segs, Const::<18>);
     let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Const::<9>, Const::<18>);
     let gj = g.fixed_rows::<6>(0).into_owned();
     let bj = b.fixed_rows::<6>(0).into_owned();
     let gm = gj * minv;
-    let dynamic = |a: &M18, v: &SVector<f64, 18>, bias: Option<SVector<f64, 18>>| ChainDynamics {
-        a: DMatrix::from_column_slice(18, 18, a.as_slice()),
-        v_free: DVector::from_column_slice(v.as_slice()),
-        v_bias: bias.map(|b| DVector::from_column_slice(b.as_slice())),
-    };
-    let Some(chol) = (gm * gj.transpose()).cholesky() else { return dynamic(&minv, &nu, None) };
+    let Some(chol) = (gm * gj.transpose()).cholesky() else { return out.store(&minv, &nu, None) };
     let mut v_free = nu + gm.transpose() * chol.solve(&(bj - gj * nu));
     let mut a = minv - gm.transpose() * chol.solve(&gm);
     let mut v_bias = None;
@@ -386,7 +427,7 @@ fn eliminate_three(
             a -= ag * ca.solve(&ag.transpose());
         }
     }
-    dynamic(&a, &v_free, v_bias)
+    out.store(&a, &v_free, v_bias.as_ref());
 }
 
 #[cfg(test)]

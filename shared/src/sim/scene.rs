@@ -20,7 +20,7 @@ use smallvec::smallvec;
 
 use super::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms, Impulse};
 use super::chain::{
-    chain_dynamics, joint_points, joint_separation, project_joints, segment_velocities, set_velocities,
+    chain_dynamics_into, joint_points, joint_separation, project_joints, segment_velocities, set_velocities,
     velocity_vector, Anchor, ChainDynamics, SegmentInertia, SegmentState,
 };
 use super::contact_pgs;
@@ -118,6 +118,14 @@ pub struct Scene {
     near: NearList,
     /// The matrix-free PGS's buffers, kept across solves.
     pgs: contact_pgs::Workspace,
+    /// The fibres as a step found them, to take it again (kept, so saving them reuses its
+    /// vectors).
+    retry_fibres: Vec<Vec<SegmentState>>,
+    /// A step's velocities, the contact impulses by fibre and one A·impulse, kept so that a
+    /// round of the contact solve allocates no vectors.
+    velocity_buffers: (Vec<DVector<f64>>, Vec<DVector<f64>>, DVector<f64>),
+    /// Every fibre's eliminated dynamics of the last step, kept for their buffers.
+    dynamics_buffer: Vec<ChainDynamics>,
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far or the step
@@ -162,6 +170,17 @@ fn lap(t: &mut Instant) -> f64 {
     s
 }
 
+/// Makes `v` a copy of `from`, or `n` zeros, reusing its buffer when it already has length `n`.
+fn refill(v: &mut DVector<f64>, n: usize, from: Option<&DVector<f64>>) {
+    if v.len() != n {
+        *v = DVector::zeros(n);
+    }
+    match from {
+        Some(x) => v.copy_from(x),
+        None => v.fill(0.0),
+    }
+}
+
 impl Scene {
     /// A scene with the fibres (joint-point chains) moving with the feed.
     pub fn new(fibres: &[Vec<Vector3<f64>>], teeth: Teeth, params: SceneParams) -> Self {
@@ -185,6 +204,9 @@ impl Scene {
             pairs: Vec::new(),
             near: NearList::default(),
             pgs: contact_pgs::Workspace::default(),
+            retry_fibres: Vec::new(),
+            velocity_buffers: (Vec::new(), Vec::new(), DVector::zeros(0)),
+            dynamics_buffer: Vec::new(),
             steps: 0,
             retried: 0,
             overlap_retries: 0,
@@ -193,7 +215,7 @@ impl Scene {
 
     /// The fibres as joint-point chains.
     pub fn chains(&self) -> Vec<Vec<Vector3<f64>>> {
-        self.fibres.iter().map(|f| joint_points(f, self.params.inertia.length)).collect()
+        self.fibres.iter().map(|f| joint_points(f, self.params.inertia.length).to_vec()).collect()
     }
 
     /// True while some fibre is in the nip (gripped or held).
@@ -224,8 +246,8 @@ impl Scene {
             self.margin = (self.params.margin * self.h / h_sub).max(2.5 * v_max * self.h);
             // What a step changes, to take it again (`withdraw` reads the last step's pairs before
             // `solve` rebuilds them).
+            self.retry_fibres.clone_from(&self.fibres);
             let saved = (
-                self.fibres.clone(),
                 self.roles.clone(),
                 self.warm.clone(),
                 self.ever_carded.clone(),
@@ -236,14 +258,9 @@ impl Scene {
             let by_turn = turned > 2.0 * max_rotation;
             let by_overlap = new_overlap > retry_depth && !overlap_retry_used;
             if (by_turn || by_overlap) && k < max_splits {
-                (
-                    self.fibres,
-                    self.roles,
-                    self.warm,
-                    self.ever_carded,
-                    self.pairs,
-                    (self.time, self.invariants, self.solver),
-                ) = saved;
+                std::mem::swap(&mut self.fibres, &mut self.retry_fibres);
+                (self.roles, self.warm, self.ever_carded, self.pairs, (self.time, self.invariants, self.solver)) =
+                    saved;
                 self.retried += 1;
                 let mut finer = 1.0_f64;
                 if by_turn {
@@ -294,6 +311,8 @@ impl Scene {
         let bias: Vec<Option<&DVector<f64>>> =
             dynamics.iter().enumerate().map(|(f, d)| d.v_bias.as_ref().filter(|_| split(f))).collect();
         self.integrate(&nu, &bias);
+        self.velocity_buffers.0 = nu;
+        self.dynamics_buffer = dynamics;
         let kinematic: Vec<bool> = self.roles.iter().map(Role::kinematic).collect();
         let (r, allowed, l) = (self.params.radius, self.params.allowed_overlap, self.params.inertia.length);
         let new_overlap = worst_new_overlap(&self.fibres, &kinematic, &self.pairs, r, allowed, l);
@@ -418,39 +437,50 @@ impl Scene {
     /// Joints and anchors eliminated per fibre; held fibres get the feed velocity, kinematic. A
     /// free fibre moving rigidly with the feed keeps its velocity (its joint rows hold), and its A
     /// is left empty until a contact needs it ([`Self::ensure_dynamics`]).
+    /// In the last step's vectors (`dynamics_buffer`), which `step_once` gives back.
     fn dynamics(&mut self) -> Vec<ChainDynamics> {
         let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
-        (0..self.fibres.len())
-            .map(|f| {
-                let quiet = self.fibres[f].iter().all(|s| s.v == feed && s.w == Vector3::zeros());
-                match self.roles[f] {
-                    Role::Held => {
-                        for s in &mut self.fibres[f] {
-                            (s.v, s.w) = (feed, Vector3::zeros());
-                        }
+        let given = |v_free| ChainDynamics { a: nalgebra::DMatrix::zeros(0, 0), v_free, v_bias: None };
+        let mut out = std::mem::take(&mut self.dynamics_buffer);
+        out.truncate(self.fibres.len());
+        out.resize_with(self.fibres.len(), || given(DVector::zeros(0)));
+        for (f, d) in out.iter_mut().enumerate() {
+            let quiet = self.fibres[f].iter().all(|s| s.v == feed && s.w == Vector3::zeros());
+            match self.roles[f] {
+                Role::Held => {
+                    for s in &mut self.fibres[f] {
+                        (s.v, s.w) = (feed, Vector3::zeros());
                     }
-                    Role::Withdrawn(_) => {
-                        let tooth = Vector3::new(self.teeth.speed, 0.0, 0.0);
-                        for s in &mut self.fibres[f] {
-                            (s.v, s.w) = (tooth, Vector3::zeros());
-                        }
+                }
+                Role::Withdrawn(_) => {
+                    let tooth = Vector3::new(self.teeth.speed, 0.0, 0.0);
+                    for s in &mut self.fibres[f] {
+                        (s.v, s.w) = (tooth, Vector3::zeros());
                     }
-                    Role::Free if quiet => {}
-                    _ => return self.chain(f),
                 }
-                ChainDynamics {
-                    a: nalgebra::DMatrix::zeros(0, 0),
-                    v_free: velocity_vector(&self.fibres[f]),
-                    v_bias: None,
+                Role::Free if quiet => {}
+                _ => {
+                    self.chain_into(f, d);
+                    continue;
                 }
-            })
-            .collect()
+            }
+            *d = given(velocity_vector(&self.fibres[f]));
+        }
+        out
     }
 
-    fn chain(&self, f: usize) -> ChainDynamics {
+    fn chain_into(&self, f: usize, out: &mut ChainDynamics) {
         let anchor = self.anchor(f, self.time + self.h);
         let p = &self.params;
-        chain_dynamics(&self.fibres[f], &p.inertia, anchor.as_ref(), self.h, p.baumgarte, p.anchor_compliance)
+        chain_dynamics_into(
+            out,
+            &self.fibres[f],
+            &p.inertia,
+            anchor.as_ref(),
+            self.h,
+            p.baumgarte,
+            p.anchor_compliance,
+        );
     }
 
     /// Computes the full dynamics of every dynamic fibre of the contacts `set` that lacks it.
@@ -458,7 +488,7 @@ impl Scene {
         for &c in set {
             for &f in &cands[c].fibre {
                 if dynamic[f] && dynamics[f].a.nrows() == 0 {
-                    dynamics[f] = self.chain(f);
+                    self.chain_into(f, &mut dynamics[f]);
                 }
             }
         }
@@ -560,7 +590,12 @@ impl Scene {
             .iter()
             .map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| smallvec![0.0; c.block()]))
             .collect();
-        let mut nu: Vec<DVector<f64>> = dynamics.iter().map(|d| d.v_free.clone()).collect();
+        let (mut nu, mut imp, mut a_imp) = std::mem::take(&mut self.velocity_buffers);
+        nu.truncate(dynamics.len());
+        nu.resize_with(dynamics.len(), || DVector::zeros(0));
+        for (v, d) in nu.iter_mut().zip(dynamics.iter()) {
+            refill(v, d.v_free.len(), Some(&d.v_free));
+        }
         for round in 0..p.max_rounds.max(1) {
             let set: Vec<usize> = (0..cands.len()).filter(|&c| active[c]).collect();
             if round == 0 {
@@ -589,15 +624,22 @@ impl Scene {
                 }
             }
             // Velocities with the impulses of every active contact.
-            let mut imp: Vec<DVector<f64>> = dynamics.iter().map(|d| DVector::zeros(d.v_free.len())).collect();
+            imp.truncate(dynamics.len());
+            imp.resize_with(dynamics.len(), || DVector::zeros(0));
+            for (i, d) in imp.iter_mut().zip(dynamics.iter()) {
+                refill(i, d.v_free.len(), None);
+            }
             let flat: Vec<f64> = set.iter().flat_map(|&c| z[c].iter().copied()).collect();
             accumulate(&cands, &set, &flat, &mut imp);
             for f in 0..nu.len() {
-                nu[f] = if dynamic[f] && dynamics[f].a.nrows() > 0 {
-                    &dynamics[f].v_free + &dynamics[f].a * &imp[f]
-                } else {
-                    dynamics[f].v_free.clone()
-                };
+                let d = &dynamics[f];
+                refill(&mut nu[f], d.v_free.len(), Some(&d.v_free));
+                if dynamic[f] && d.a.nrows() > 0 {
+                    // ν_free + A·imp, rounded as `&v_free + &a * &imp` is.
+                    refill(&mut a_imp, d.a.nrows(), None);
+                    d.a.mul_to(&imp[f], &mut a_imp);
+                    nu[f] += &a_imp;
+                }
             }
             let refs: Vec<&DVector<f64>> = nu.iter().collect();
             // Fibres a solve set moving bring their own candidate pairs (with fibres still at rest).
@@ -643,6 +685,8 @@ impl Scene {
             .map(|c| (key(&cands[c]), z[c].clone()))
             .collect();
         self.pairs = cands.iter().map(|c| Looked { key: key(c), gap: c.gap }).collect();
+        // The velocities go to the caller, who gives their vectors back (`step_once`).
+        self.velocity_buffers = (Vec::new(), imp, a_imp);
         nu
     }
 

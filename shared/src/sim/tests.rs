@@ -160,3 +160,31 @@ fn a_collision_conserves_momentum_and_does_not_penetrate() {
     assert!(s.invariants.penetration < 0.1, "{:?}", s.invariants);
     assert!(s.invariants.cone_excess < 1e-3, "{:?}", s.invariants);
 }
+
+/// A sub-step allocates per step, not per fibre, once its buffers have grown: 40 moving fibres
+/// cost fewer than 30 allocations a step more than 10 do (the scene keeps every fibre's
+/// dynamics, velocities and retry state; BENCHMARKS.md, "Allocations in the step").
+#[test]
+fn a_step_allocates_nothing_per_fibre() {
+    let allocations_of_a_step = |n: usize| {
+        let (p, t, _) = params();
+        let dir = Vector3::new(1.0, 0.2, 0.1);
+        let fibres: Vec<_> =
+            (0..n).map(|k| straight(Vector3::new(0.5, 2.0 * (k % 8) as f64, 2.0 * (k / 8) as f64), dir)).collect();
+        let mut s = Scene::new(&fibres, no_teeth(&t), p);
+        for g in s.fibres.iter_mut().flatten() {
+            g.v.z += 0.3;
+        }
+        for _ in 0..3 {
+            s.step();
+        }
+        let before = crate::alloc_count::allocations();
+        s.step();
+        let made = crate::alloc_count::allocations() - before;
+        assert!(s.roles.iter().all(|r| *r == Role::Free), "{:?}", s.roles);
+        made
+    };
+    let (few, many) = (allocations_of_a_step(10), allocations_of_a_step(40));
+    eprintln!("a step: {few} allocations with 10 fibres, {many} with 40");
+    assert!(many < few + 30, "10 fibres: {few} allocations a step, 40 fibres: {many}");
+}
