@@ -247,7 +247,7 @@ pub fn chain_dynamics(
     let joints = segs.len().saturating_sub(1);
     let compliance = anchor_compliance / m.mass;
     if segs.len() == 3 {
-        let mut out = ChainDynamics { a: DMatrix::zeros(0, 0), v_free: DVector::zeros(0), v_bias: None };
+        let mut out = ChainDynamics::given(DVector::zeros(0));
         eliminate_three(&mut out, segs, m, anchor, h, baumgarte, compliance);
         return out;
     }
@@ -283,6 +283,11 @@ pub fn chain_dynamics_into(
 type M18 = SMatrix<f64, 18, 18>;
 
 impl ChainDynamics {
+    /// No eliminated dynamics (a 0 × 0 A): a fibre whose velocity `v_free` is given.
+    pub fn given(v_free: DVector<f64>) -> Self {
+        ChainDynamics { a: DMatrix::zeros(0, 0), v_free, v_bias: None }
+    }
+
     /// Overwrites `self` with a three-segment chain's results, in its own buffers when they
     /// have the shape already.
     fn store(&mut self, a: &M18, v: &SVector<f64, 18>, bias: Option<&SVector<f64, 18>>) {

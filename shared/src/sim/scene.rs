@@ -181,6 +181,15 @@ fn refill(v: &mut DVector<f64>, n: usize, from: Option<&DVector<f64>>) {
     }
 }
 
+/// Makes `vs` one vector per fibre of `dynamics`, each its ν_free (`copy`) or zeros.
+fn per_fibre(vs: &mut Vec<DVector<f64>>, dynamics: &[ChainDynamics], copy: bool) {
+    vs.truncate(dynamics.len());
+    vs.resize_with(dynamics.len(), || DVector::zeros(0));
+    for (v, d) in vs.iter_mut().zip(dynamics) {
+        refill(v, d.v_free.len(), copy.then_some(&d.v_free));
+    }
+}
+
 impl Scene {
     /// A scene with the fibres (joint-point chains) moving with the feed.
     pub fn new(fibres: &[Vec<Vector3<f64>>], teeth: Teeth, params: SceneParams) -> Self {
@@ -436,14 +445,13 @@ impl Scene {
 
     /// Joints and anchors eliminated per fibre; held fibres get the feed velocity, kinematic. A
     /// free fibre moving rigidly with the feed keeps its velocity (its joint rows hold), and its A
-    /// is left empty until a contact needs it ([`Self::ensure_dynamics`]).
-    /// In the last step's vectors (`dynamics_buffer`), which `step_once` gives back.
+    /// is left empty until a contact needs it ([`Self::ensure_dynamics`]). Written into the last
+    /// step's vectors (`dynamics_buffer`), which `step_once` gives back.
     fn dynamics(&mut self) -> Vec<ChainDynamics> {
         let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
-        let given = |v_free| ChainDynamics { a: nalgebra::DMatrix::zeros(0, 0), v_free, v_bias: None };
         let mut out = std::mem::take(&mut self.dynamics_buffer);
         out.truncate(self.fibres.len());
-        out.resize_with(self.fibres.len(), || given(DVector::zeros(0)));
+        out.resize_with(self.fibres.len(), || ChainDynamics::given(DVector::zeros(0)));
         for (f, d) in out.iter_mut().enumerate() {
             let quiet = self.fibres[f].iter().all(|s| s.v == feed && s.w == Vector3::zeros());
             match self.roles[f] {
@@ -464,7 +472,7 @@ impl Scene {
                     continue;
                 }
             }
-            *d = given(velocity_vector(&self.fibres[f]));
+            *d = ChainDynamics::given(velocity_vector(&self.fibres[f]));
         }
         out
     }
@@ -591,11 +599,7 @@ impl Scene {
             .map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| smallvec![0.0; c.block()]))
             .collect();
         let (mut nu, mut imp, mut a_imp) = std::mem::take(&mut self.velocity_buffers);
-        nu.truncate(dynamics.len());
-        nu.resize_with(dynamics.len(), || DVector::zeros(0));
-        for (v, d) in nu.iter_mut().zip(dynamics.iter()) {
-            refill(v, d.v_free.len(), Some(&d.v_free));
-        }
+        per_fibre(&mut nu, dynamics, true);
         for round in 0..p.max_rounds.max(1) {
             let set: Vec<usize> = (0..cands.len()).filter(|&c| active[c]).collect();
             if round == 0 {
@@ -624,11 +628,7 @@ impl Scene {
                 }
             }
             // Velocities with the impulses of every active contact.
-            imp.truncate(dynamics.len());
-            imp.resize_with(dynamics.len(), || DVector::zeros(0));
-            for (i, d) in imp.iter_mut().zip(dynamics.iter()) {
-                refill(i, d.v_free.len(), None);
-            }
+            per_fibre(&mut imp, dynamics, false);
             let flat: Vec<f64> = set.iter().flat_map(|&c| z[c].iter().copied()).collect();
             accumulate(&cands, &set, &flat, &mut imp);
             for f in 0..nu.len() {
