@@ -598,8 +598,8 @@ impl Scene {
             .iter()
             .map(|c| self.warm.get(&key(c)).cloned().unwrap_or_else(|| smallvec![0.0; c.block()]))
             .collect();
+        // ν is set in every round (there is at least one) before it is read.
         let (mut nu, mut imp, mut a_imp) = std::mem::take(&mut self.velocity_buffers);
-        per_fibre(&mut nu, dynamics, true);
         for round in 0..p.max_rounds.max(1) {
             let set: Vec<usize> = (0..cands.len()).filter(|&c| active[c]).collect();
             if round == 0 {
@@ -631,9 +631,9 @@ impl Scene {
             per_fibre(&mut imp, dynamics, false);
             let flat: Vec<f64> = set.iter().flat_map(|&c| z[c].iter().copied()).collect();
             accumulate(&cands, &set, &flat, &mut imp);
+            per_fibre(&mut nu, dynamics, true);
             for f in 0..nu.len() {
                 let d = &dynamics[f];
-                refill(&mut nu[f], d.v_free.len(), Some(&d.v_free));
                 if dynamic[f] && d.a.nrows() > 0 {
                     // ν_free + A·imp, rounded as `&v_free + &a * &imp` is.
                     refill(&mut a_imp, d.a.nrows(), None);
