@@ -145,7 +145,7 @@ enum BenchCommand {
         /// A base configuration (TOML); the defaults otherwise.
         #[arg(long)]
         config: Option<PathBuf>,
-        /// Only these rungs, comma-separated (the reference and the default always run).
+        /// Only these rungs, comma-separated (the reference, the default and the control always run).
         #[arg(long, value_delimiter = ',')]
         rungs: Option<Vec<String>>,
         /// The sample's seed.
