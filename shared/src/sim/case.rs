@@ -163,6 +163,18 @@ pub fn below_gauge(cfg: &CaseConfig, layer: u32) -> bool {
 
 /// Runs layer `layer` (1-based) of `tuft` at the configuration's parameter point.
 pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) -> CaseResult {
+    run_first_columns(cfg, tuft, layer, record_frames, None)
+}
+
+/// [`run_case`], stopped after the first `limit` tooth columns when there is one (a hard scene's
+/// test of a case too long to run whole; `tooth_columns` is still the whole case's).
+pub(super) fn run_first_columns(
+    cfg: &CaseConfig,
+    tuft: &Tuft,
+    layer: u32,
+    record_frames: bool,
+    limit: Option<u32>,
+) -> CaseResult {
     let start = Instant::now();
     let t = TakerIn::new(&cfg.machine);
     let props = FibreProps::of_case(cfg);
@@ -238,7 +250,8 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
     }
     let substeps = cfg.fidelity.substeps;
     let mut reason = Reason::AllColumns;
-    'steps: for j in 0..columns.max(1) {
+    let run = limit.map_or(columns, |n| n.min(columns));
+    'steps: for j in 0..run.max(1) {
         for _ in 0..substeps {
             scene.step();
             if scene.invariants.non_finite {
@@ -248,7 +261,7 @@ pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) 
         if record_frames {
             frames.push(frame(&scene, j + 1));
         }
-        if !scene.any_gripped() && j + 1 < columns {
+        if !scene.any_gripped() && j + 1 < run {
             reason = Reason::NoFibreGripped;
             break;
         }

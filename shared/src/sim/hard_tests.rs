@@ -1,6 +1,7 @@
 //! Hard scenes (issue 5), each small and seeded by construction: nearly parallel fibres in
 //! contact along their length, many contacts on one segment, very high friction, and a fibre
-//! gripped and hooked at once at the CF = EG boundary. Each must end with no NaN and no panic,
+//! gripped and hooked at once at the CF = EG boundary; whole cases at hard settings (a dense
+//! tuft, the fastest taker-in, the smallest scale-up). Each must end with no NaN and no panic,
 //! every solve converged, and the scene's invariants held. What they measured is printed with
 //! `--nocapture` (BENCHMARKS.md, "Hard scenes").
 
@@ -148,16 +149,18 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
     assert!(broken.is_empty(), "{broken:?}");
 }
 
-/// A whole case (200-fibre tuft, layer `layer`) at a hard setting: it must be carded, with no
-/// NaN, every solve converged and every invariant held.
-fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> super::CaseResult {
+/// A whole case (200-fibre tuft, layer `layer`) at a hard setting, or its first `limit` tooth
+/// columns: it must card, with no NaN, every solve converged and every invariant held.
+fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32, limit: Option<u32>) -> super::CaseResult {
     let tuft = crate::tuft::for_case(cfg, 0).expect("the tuft is made");
-    let r = super::run_case(cfg, &tuft, layer, false);
+    let r = super::case::run_first_columns(cfg, &tuft, layer, false, limit);
     let (v, i) = (&r.solver, &r.invariants);
     println!(
-        "{name}: W {:.1} %, {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
-         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}; {} steps taken again ({} for an overlap)",
+        "{name}: W {:.1} %, {} of {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
+         worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}; {} steps taken again ({} for an overlap); \
+         {} fibres carded, {} withdrawn",
         r.w_percent,
+        limit.map_or(r.tooth_columns, |n| n.min(r.tooth_columns)),
         r.tooth_columns,
         r.substeps,
         r.seconds,
@@ -170,7 +173,9 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32) -> super:
         i.joint_separation,
         i.cone_excess,
         r.retried_steps,
-        r.overlap_retries
+        r.overlap_retries,
+        r.fibres_carded,
+        r.fibres_withdrawn
     );
     assert!(r.carded && r.fibres_carded > 0, "{name}: nothing was carded");
     assert!(!i.non_finite && r.w_percent.is_finite(), "{name}: {i:?}");
@@ -193,7 +198,7 @@ fn a_dense_tuft() {
     let fraction = fibre_volume / (t.box_mm[0] * t.box_mm[1] * t.box_mm[2]);
     assert!(fraction >= 0.15, "volume fraction {fraction:.3}");
     println!("dense tuft: volume fraction {fraction:.3}");
-    whole_case("dense tuft", &cfg, 50);
+    whole_case("dense tuft", &cfg, 50, None);
 }
 
 /// The fastest taker-in, 1200 rpm, at the smallest gauge, 8 thou: the teeth move 1.7 times as
@@ -202,7 +207,20 @@ fn a_dense_tuft() {
 fn the_fastest_taker_in_at_the_smallest_gauge() {
     let mut cfg = crate::config::CaseConfig::default();
     (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (1200.0, 8.0);
-    whole_case("1200 rpm, 8 thou", &cfg, 50);
+    whole_case("1200 rpm, 8 thou", &cfg, 50, None);
+}
+
+/// The smallest scale-up the code accepts, K = 1: the real machine's interval between teeth,
+/// 500 times shorter than the paper's, so a column's feed advance and its sub-steps are 500 times
+/// shorter and a case has thousands of columns. The test runs the first `COLUMNS` of layer 50,
+/// where the first columns comb the lap's free end, and asserts they card it soundly.
+#[test]
+fn the_smallest_scale_up() {
+    const COLUMNS: u32 = 30;
+    let mut cfg = crate::config::CaseConfig::default();
+    cfg.machine.scale_up = 1.0;
+    let r = whole_case("K = 1", &cfg, 50, Some(COLUMNS));
+    assert!(r.tooth_columns > 1000, "K = 1 has only {} columns a case", r.tooth_columns);
 }
 
 /// A fibre hooked beside two others it crosses (800 rpm, 8 thou, tuft 0, layer 15): the rows
@@ -217,7 +235,7 @@ fn a_step_that_leaves_a_deep_new_overlap_is_taken_again_finer() {
     let mut cfg = crate::config::CaseConfig::default();
     (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = (800.0, 8.0);
     (cfg.fidelity.max_rotation_rad, cfg.fidelity.max_splits) = (0.03, 64);
-    let r = whole_case("800 rpm, 8 thou, layer 15", &cfg, 15);
+    let r = whole_case("800 rpm, 8 thou, layer 15", &cfg, 15, None);
     assert!(r.overlap_retries > 0, "no step was taken again for a new overlap");
     assert!(r.invariants.penetration < 0.05, "overlap {} d_f", r.invariants.penetration);
 }
