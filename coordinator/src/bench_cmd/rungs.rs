@@ -37,7 +37,8 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 /// The reference fidelity: solver tolerance [`REFERENCE_TOLERANCE`], twice the sub-steps, 8
 /// friction directions, half the rotation limit (with room for the splits it asks for), and no
 /// scene reduction that can change a carded case (the layer rule is not one: a carded case is
-/// above the gauge either way). The rotation limit is the knob whose effect on mean W is
+/// above the gauge either way; nor is the broad phase, which finds the same contacts as brute
+/// force, to the bit). The rotation limit is the knob whose effect on mean W is
 /// resolved: halving 0.0075 rad moved mean W by −2.6 ± 0.5 pp at 500/8, and halving the
 /// default, 0.00375, to the reference's 0.001875 (at 2× the steps) moved it by −0.4 ± 0.4 there
 /// (BENCHMARKS.md, "The default rotation limit: 0.00375").
@@ -58,7 +59,7 @@ pub fn ladder() -> Vec<Rung> {
     vec![
         Rung {
             name: REFERENCE,
-            change: "tolerance 1e-8, 2x sub-steps, 8 directions, rotation limit / 2, no reductions",
+            change: "tolerance 1e-8, 2x sub-steps, 8 directions, rotation limit / 2, no reductions but the broad phase",
             apply: reference,
         },
         Rung { name: DEFAULT, change: "the shipped configuration", apply: |_| {} },
@@ -108,6 +109,11 @@ pub fn ladder() -> Vec<Rung> {
             name: "no-skip-static",
             change: "reductions.skip_static_islands off",
             apply: |c| c.fidelity.reductions.skip_static_islands = false,
+        },
+        Rung {
+            name: "no-broad-phase",
+            change: "reductions.broad_phase off (the same contacts by brute force)",
+            apply: |c| c.fidelity.reductions.broad_phase = false,
         },
         Rung {
             name: "scale-up-250",

@@ -90,6 +90,11 @@ pub struct Reductions {
     /// Islands with no relative motion (all fibres with the feed, none carded) are not solved
     /// [true, R].
     pub skip_static_islands: bool,
+    /// Contacts are culled by a broad phase sized to the step's motion [true, C]: a Verlet list
+    /// over a uniform grid hands the narrow phase only the segment pairs that can be within the
+    /// step's margin. Off, every pair goes to the narrow phase: the same contacts, at brute
+    /// force's cost (a test checks that the answer is the same to the bit).
+    pub broad_phase: bool,
 }
 
 impl Default for Reductions {
@@ -99,6 +104,7 @@ impl Default for Reductions {
             drop_withdrawn_fibres: true,
             split_islands: true,
             skip_static_islands: true,
+            broad_phase: true,
         }
     }
 }
@@ -225,7 +231,13 @@ mod tests {
             (0.00375, 512, 0.01, true, 0.01, 0.8, 10)
         );
         let r = Reductions::default();
-        assert!(r.skip_unreachable_layers && r.drop_withdrawn_fibres && r.split_islands && r.skip_static_islands);
+        assert!(
+            r.skip_unreachable_layers
+                && r.drop_withdrawn_fibres
+                && r.split_islands
+                && r.skip_static_islands
+                && r.broad_phase
+        );
     }
 
     #[test]

@@ -213,6 +213,19 @@ pub fn segments_of(fibres: &[Vec<Vector3<f64>>]) -> Vec<Segment> {
         .collect()
 }
 
+/// Every pair (i < j) of segments not adjacent on a fibre with `active[i] || active[j]`, sorted,
+/// into `out`: what a scene without the broad phase hands its narrow phase.
+pub fn all_pairs(segments: &[Segment], active: &[bool], out: &mut Vec<(usize, usize)>) {
+    out.clear();
+    for i in 0..segments.len() {
+        for j in i + 1..segments.len() {
+            if (active[i] || active[j]) && !adjacent(&segments[i], &segments[j]) {
+                out.push((i, j));
+            }
+        }
+    }
+}
+
 fn adjacent(a: &Segment, b: &Segment) -> bool {
     a.fibre == b.fibre && a.index.abs_diff(b.index) <= 1
 }

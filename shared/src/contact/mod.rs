@@ -4,5 +4,5 @@
 pub mod broad_phase;
 pub mod near_list;
 
-pub use broad_phase::{candidate_pairs, candidate_pairs_of, segments_of, Segment};
+pub use broad_phase::{all_pairs, candidate_pairs, candidate_pairs_of, segments_of, Segment};
 pub use near_list::NearList;

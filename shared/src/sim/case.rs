@@ -112,6 +112,7 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         solver: cfg.solver.options(),
         split_islands: r.split_islands,
         skip_static_islands: r.skip_static_islands,
+        broad_phase: r.broad_phase,
         drop_withdrawn_fibres: r.drop_withdrawn_fibres,
         max_rounds: f.contact_rounds as usize,
         max_rotation: f.max_rotation_rad,
@@ -315,5 +316,20 @@ mod tests {
         }
         cfg.fidelity.reductions.skip_unreachable_layers = false;
         assert!((1..=50).all(|k| !below_gauge(&cfg, k)), "with the reduction off every layer runs");
+    }
+
+    /// The broad phase only saves work: without it, the first columns of a carded case take the
+    /// same steps to the bit, frame by frame.
+    #[test]
+    fn the_broad_phase_changes_no_result() {
+        let mut cfg = CaseConfig::default();
+        cfg.tuft.fibres = 40;
+        let tuft = crate::tuft::for_case(&cfg, 0).expect("a tuft");
+        let with = run_first_columns(&cfg, &tuft, 50, true, Some(3));
+        cfg.fidelity.reductions.broad_phase = false;
+        let without = run_first_columns(&cfg, &tuft, 50, true, Some(3));
+        assert!(with.solver.solves > 0 && with.fibres_carded > 0, "{:?}", with.solver);
+        let same = |r: &CaseResult| (r.w_percent, r.substeps, r.solver, r.invariants, r.frames.clone());
+        assert!(same(&with) == same(&without), "{:?}\n{:?}", with.solver, without.solver);
     }
 }

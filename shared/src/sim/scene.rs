@@ -29,7 +29,7 @@ use super::projection::{project_contacts, worst_new_overlap, ContactKey, Looked}
 use super::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
-use crate::contact::{NearList, Segment};
+use crate::contact::{all_pairs, NearList, Segment};
 use crate::geometry::{apart_beyond, capsule_gap, contact_normal, facing_ends, ClosestPoints};
 use crate::lcp::policy::solve_warm;
 use crate::lcp::report::{MethodUsed, Stage, Termination};
@@ -66,6 +66,8 @@ pub struct SceneParams {
     pub split_islands: bool,
     /// Skip islands that z = 0 solves.
     pub skip_static_islands: bool,
+    /// Cull segment pairs with the near list; off, every pair goes to the narrow phase.
+    pub broad_phase: bool,
     /// Carded fibres clear ahead of the rest become kinematic ([`Role::Withdrawn`]).
     pub drop_withdrawn_fibres: bool,
     /// Contact-set rounds at most per step [10, R].
@@ -529,7 +531,11 @@ impl Scene {
         let active: Vec<bool> = segs.iter().map(|s| mask[s.fibre as usize]).collect();
         let margin = self.margin;
         let mut pairs = Vec::new();
-        self.near.candidates(&segs, &active, 2.0 * p.radius + margin, NEAR_REACH, l, &mut pairs);
+        if p.broad_phase {
+            self.near.candidates(&segs, &active, 2.0 * p.radius + margin, NEAR_REACH, l, &mut pairs);
+        } else {
+            all_pairs(&segs, &active, &mut pairs);
+        }
         for (i, j) in pairs {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
