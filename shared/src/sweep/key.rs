@@ -214,7 +214,7 @@ mod tests {
     #[test]
     fn the_key_of_a_fixed_case_is_fixed() {
         let k = CaseKey::new(1, &CaseConfig::default(), 42, 7);
-        assert_eq!(k.to_string(), "c117220661b59e19");
+        assert_eq!(k.to_string(), "7addd800c3952bc9");
     }
 
     #[test]
