@@ -59,7 +59,7 @@ pub fn ladder() -> Vec<Rung> {
     vec![
         Rung {
             name: REFERENCE,
-            change: "tolerance 1e-8, 2x sub-steps, 8 directions, rotation limit / 2, no reductions but the broad phase",
+            change: "tolerance 1e-8, 2x sub-steps, 8 directions, rotation limit / 2, no reduction that can change W",
             apply: reference,
         },
         Rung { name: DEFAULT, change: "the shipped configuration", apply: |_| {} },

@@ -2,7 +2,8 @@
 //! contact margin, is entered into the grid cells it overlaps; two segments are a candidate pair
 //! when their padded boxes overlap. A pair is reported once: a query marks the boxes it has met. Segments of one
 //! fibre that share a joint (adjacent) are never paired (MODEL.md §7). Output is sorted: the same
-//! scene gives the same pairs in the same order.
+//! scene gives the same pairs in the same order. [`all_pairs`] is what a scene without a broad
+//! phase uses instead: every such pair.
 
 use nalgebra::Vector3;
 
@@ -213,12 +214,14 @@ pub fn segments_of(fibres: &[Vec<Vector3<f64>>]) -> Vec<Segment> {
         .collect()
 }
 
-/// Every pair (i < j) of segments not adjacent on a fibre with `active[i] || active[j]`, sorted,
-/// into `out`: what a scene without the broad phase hands its narrow phase.
+/// Every pair (i < j) of finite segments not adjacent on a fibre with `active[i] || active[j]`,
+/// sorted, into `out`: what a scene without the broad phase hands its narrow phase. (The grid
+/// leaves non-finite segments out too.)
 pub fn all_pairs(segments: &[Segment], active: &[bool], out: &mut Vec<(usize, usize)>) {
     out.clear();
-    for i in 0..segments.len() {
-        for j in i + 1..segments.len() {
+    let finite: Vec<bool> = segments.iter().map(|s| Aabb::of(s, 0.0).finite()).collect();
+    for i in (0..segments.len()).filter(|&i| finite[i]) {
+        for j in (i + 1..segments.len()).filter(|&j| finite[j]) {
             if (active[i] || active[j]) && !adjacent(&segments[i], &segments[j]) {
                 out.push((i, j));
             }

@@ -29,7 +29,7 @@ pub enum Reason {
     BelowGauge,
     /// L_c ≤ 0: the tuft does not reach the teeth; no dynamics.
     NoCardingLength,
-    /// All n tooth columns acted.
+    /// All n tooth columns acted (or, in a hard scene's run of the first columns, all of those).
     AllColumns,
     /// No fibre was left in the nip before the last column.
     NoFibreGripped,
@@ -262,7 +262,7 @@ pub(super) fn run_first_columns(
         if record_frames {
             frames.push(frame(&scene, j + 1));
         }
-        if !scene.any_gripped() && j + 1 < run {
+        if !scene.any_gripped() && j + 1 < columns {
             reason = Reason::NoFibreGripped;
             break;
         }
@@ -327,9 +327,11 @@ mod tests {
         let tuft = crate::tuft::for_case(&cfg, 0).expect("a tuft");
         let with = run_first_columns(&cfg, &tuft, 50, true, Some(3));
         cfg.fidelity.reductions.broad_phase = false;
+        let t = TakerIn::new(&cfg.machine);
+        assert!(!scene_params(&cfg, &t, &FibreProps::of_case(&cfg)).broad_phase, "the switch reaches the scene");
         let without = run_first_columns(&cfg, &tuft, 50, true, Some(3));
         assert!(with.solver.solves > 0 && with.fibres_carded > 0, "{:?}", with.solver);
-        let same = |r: &CaseResult| (r.w_percent, r.substeps, r.solver, r.invariants, r.frames.clone());
-        assert!(same(&with) == same(&without), "{:?}\n{:?}", with.solver, without.solver);
+        let timeless = |r: &CaseResult| CaseResult { stages: StageTimes::default(), seconds: 0.0, ..r.clone() };
+        assert!(timeless(&with) == timeless(&without), "{:?}\n{:?}", with.solver, without.solver);
     }
 }

@@ -156,9 +156,9 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32, limit: Op
     let r = super::case::run_first_columns(cfg, &tuft, layer, false, limit);
     let (v, i) = (&r.solver, &r.invariants);
     println!(
-        "{name}: W {:.1} %, {} of {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
+        "{name}: W {:.1} %, at most {} of {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \
          worst error {:.1e}; overlap {:.4} d_f, joints {:.1e} l, cone {:.1e}; {} steps taken again ({} for an overlap); \
-         {} fibres carded, {} withdrawn",
+         {} fibres carded, {} withdrawn; ended: {:?}",
         r.w_percent,
         limit.map_or(r.tooth_columns, |n| n.min(r.tooth_columns)),
         r.tooth_columns,
@@ -175,7 +175,8 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32, limit: Op
         r.retried_steps,
         r.overlap_retries,
         r.fibres_carded,
-        r.fibres_withdrawn
+        r.fibres_withdrawn,
+        r.reason
     );
     assert!(r.carded && r.fibres_carded > 0, "{name}: nothing was carded");
     assert!(!i.non_finite && r.w_percent.is_finite(), "{name}: {i:?}");

@@ -117,7 +117,7 @@ pub struct Scene {
     /// apart, and the step's new overlap is measured against those gaps.
     pairs: Vec<Looked>,
     /// The near segment pairs, kept across steps (detection's broad phase).
-    near: NearList,
+    pub(super) near: NearList,
     /// The matrix-free PGS's buffers, kept across solves.
     pgs: contact_pgs::Workspace,
     /// The fibres as a step found them, to take it again (kept, so saving them reuses its
@@ -539,7 +539,7 @@ impl Scene {
         for (i, j) in pairs {
             let (si, sj) = (&segs[i], &segs[j]);
             let (fi, fj) = (si.fibre as usize, sj.fibre as usize);
-            // Many of the near list's candidates are still apart: a cheap bound drops them exactly.
+            // Many candidates are still apart: a cheap bound drops them exactly.
             if skip[fi] || skip[fj] || apart_beyond(si.a, si.b, sj.a, sj.b, 2.0 * p.radius + margin) {
                 continue;
             }

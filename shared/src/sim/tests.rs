@@ -164,6 +164,20 @@ fn a_collision_conserves_momentum_and_does_not_penetrate() {
 /// A sub-step allocates per step, not per fibre, once its buffers have grown: 40 moving fibres
 /// cost fewer than 30 allocations a step more than 10 do (the scene keeps every fibre's
 /// dynamics, velocities and retry state; BENCHMARKS.md, "Allocations in the step").
+/// Without the broad phase a collision steps the same to the bit, and the near list is not used.
+#[test]
+fn a_collision_without_the_broad_phase_is_the_same_to_the_bit() {
+    let (mut on, mut off) = (thrown_across(0.25), thrown_across(0.25));
+    off.params.broad_phase = false;
+    for _ in 0..40 {
+        on.step();
+        off.step();
+    }
+    assert!(on.solver.solves > 0, "the fibres never met");
+    assert!(on.near.rebuilds > 0 && off.near.rebuilds + off.near.refreshed == 0, "{:?} {:?}", on.near, off.near);
+    assert!(on.fibres == off.fibres && on.solver == off.solver && on.invariants == off.invariants);
+}
+
 #[test]
 fn a_step_allocates_nothing_per_fibre() {
     let allocations_of_a_step = |n: usize| {

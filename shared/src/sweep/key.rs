@@ -93,10 +93,15 @@ impl Hasher {
         }
     }
 
-    /// The canonical encoding of a case configuration.
+    /// The canonical encoding of a case configuration, without the settings that change a case's
+    /// work but never its result: `fidelity.reductions.broad_phase` (a test checks it to the
+    /// bit), so that switching it neither runs a case again nor refuses a run folder.
     pub(crate) fn write_config(&mut self, cfg: &CaseConfig) {
         // A struct of numbers, booleans, strings and options: serialising it cannot fail.
-        let v = serde_json::to_value(cfg).unwrap_or(Value::Null);
+        let mut v = serde_json::to_value(cfg).unwrap_or(Value::Null);
+        if let Some(r) = v.pointer_mut("/fidelity/reductions").and_then(Value::as_object_mut) {
+            r.remove("broad_phase");
+        }
         self.write_value(&v);
     }
 
@@ -111,7 +116,8 @@ impl Hasher {
 
 /// The key of a case: a stable hash of the model version, the case's resolved configuration (its
 /// parameter point's, with `tuft.tufts` left out: how many tufts a sweep has does not change one
-/// case), the tuft seed and the layer. Written as 16 lowercase hex digits; in human-readable
+/// case; nor does the broad phase, which `Hasher::write_config` leaves out), the tuft seed and
+/// the layer. Written as 16 lowercase hex digits; in human-readable
 /// serde formats (JSON, TOML) as that string, in binary ones (bincode) as the `u64`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub struct CaseKey(pub u64);
@@ -214,7 +220,7 @@ mod tests {
     #[test]
     fn the_key_of_a_fixed_case_is_fixed() {
         let k = CaseKey::new(1, &CaseConfig::default(), 42, 7);
-        assert_eq!(k.to_string(), "7addd800c3952bc9");
+        assert_eq!(k.to_string(), "c117220661b59e19");
     }
 
     #[test]
@@ -239,8 +245,9 @@ mod tests {
         assert_ne!(changed(&|c| c.solver.time_limit_s = Some(1.0)), base);
         assert_ne!(changed(&|c| c.solver.method = crate::lcp::Method::Lemke), base);
         assert_ne!(changed(&|c| c.tuft.box_mm[2] = 0.4), base);
-        // How many tufts the sweep has does not change a case.
+        // How many tufts the sweep has does not change a case, nor does the broad phase.
         assert_eq!(changed(&|c| c.tuft.tufts = 3), base);
+        assert_eq!(changed(&|c| c.fidelity.reductions.broad_phase = false), base);
         // −0 and +0 are the same number.
         let mut h1 = Hasher::new("t");
         h1.write_f64(0.0);
