@@ -161,9 +161,6 @@ fn a_collision_conserves_momentum_and_does_not_penetrate() {
     assert!(s.invariants.cone_excess < 1e-3, "{:?}", s.invariants);
 }
 
-/// A sub-step allocates per step, not per fibre, once its buffers have grown: 40 moving fibres
-/// cost fewer than 30 allocations a step more than 10 do (the scene keeps every fibre's
-/// dynamics, velocities and retry state; BENCHMARKS.md, "Allocations in the step").
 /// Without the broad phase a collision steps the same to the bit, and the near list is not used.
 #[test]
 fn a_collision_without_the_broad_phase_is_the_same_to_the_bit() {
@@ -178,6 +175,9 @@ fn a_collision_without_the_broad_phase_is_the_same_to_the_bit() {
     assert!(on.fibres == off.fibres && on.solver == off.solver && on.invariants == off.invariants);
 }
 
+/// A sub-step allocates per step, not per fibre, once its buffers have grown: 40 moving fibres
+/// cost fewer than 30 allocations a step more than 10 do (the scene keeps every fibre's
+/// dynamics, velocities and retry state; BENCHMARKS.md, "Allocations in the step").
 #[test]
 fn a_step_allocates_nothing_per_fibre() {
     let allocations_of_a_step = |n: usize| {
