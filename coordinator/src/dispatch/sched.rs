@@ -5,12 +5,14 @@
 //! Rules:
 //! - a worker holds at most one assignment: one case that needs dynamics ("heavy"), or up to
 //!   `max_batch` cases that need none ("light", from the layer rule: microseconds each, so they
-//!   share one journal `fsync`); heavy cases go first (longest first balances the end), light
-//!   ones fill in at the end, in batches no larger than an even share of what is left;
+//!   share one journal `fsync`); heavy cases go first, in case-key order (a hash, so the points
+//!   mix), light ones fill in at the end, in batches no larger than an even share of what is
+//!   left;
 //! - the outcomes of an assignment are persisted before the worker that sent them gets its next
 //!   one (the `Persist` actions precede the `Assign` in the same list);
 //! - cases held by a worker that dies, or whose lease expires, go back to the front of their
-//!   queue unchanged (same seed, same `attempt`: it was not the cases' fault);
+//!   queue unchanged (same seed, same `attempt`: it was not the cases' fault), up to
+//!   `max_losses` times; lost once more, a case is persisted as failed;
 //! - a failed outcome is retried, `attempt + 1`, at the back of the queue, up to `max_retries`
 //!   times, then persisted as failed;
 //! - every case is persisted exactly once (late outcomes of killed workers are ignored);
