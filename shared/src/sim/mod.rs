@@ -6,7 +6,8 @@
 //! - `assemble` — contact rows and the Stewart–Trinkle LCP (MODEL.md §7);
 //! - `contact_pgs` — block PGS on that LCP without assembling it (fibre velocities kept instead);
 //! - `islands` — contact islands, the static-island test and the cone check;
-//! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate;
+//! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate,
+//!   one child module per stage where it is long (`classify`, `detect`, `solve`);
 //! - `projection` — the contact post-stabilisation, and the new overlap a step left (its error);
 //! - `case` — one case end to end, W, and the cases that need no dynamics;
 //! - `stats` — solver statistics, invariants, stage times.
