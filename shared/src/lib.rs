@@ -4,6 +4,7 @@
 
 #[cfg(test)]
 mod alloc_count;
+pub mod budget;
 pub mod config;
 pub mod contact;
 pub mod evaluate;
@@ -16,4 +17,5 @@ pub mod rng;
 pub mod sim;
 pub mod stats;
 pub mod sweep;
+pub mod textfile;
 pub mod tuft;

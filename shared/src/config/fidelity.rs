@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check, positive, ConfigError};
+use super::{check, check_fields, ConfigError, Fields, Range};
 use crate::lcp::{Method, SolveOptions};
 
 /// The LCP solver as a case uses it.
@@ -44,22 +44,21 @@ impl Default for SolverParams {
     }
 }
 
+/// The solver's numeric fields and their ranges.
+pub(super) const SOLVER_FIELDS: &Fields<SolverParams> = &[
+    (Range::real("solver.tolerance", 1e-15, 1.0, "", "the paper's 1e-5; the error is relative"), |s| Some(s.tolerance)),
+    (Range::int("solver.max_newton_iterations", 1, 100_000, "", "100"), |s| Some(f64::from(s.max_newton_iterations))),
+    (Range::int("solver.pgs_warmup", 0, 10_000_000, "", "10 000"), |s| Some(f64::from(s.pgs_warmup))),
+    (Range::positive("solver.pgs_contraction", 1.0, "", "1 (never early)"), |s| Some(s.pgs_contraction)),
+    (Range::positive("solver.time_limit_s", 86_400.0, "s", "none: a solve's time limit, at most a day"), |s| {
+        s.time_limit_s
+    }),
+];
+
 impl SolverParams {
     /// Checks every range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive(self.tolerance, "solver.tolerance")?;
-        check(
-            self.max_newton_iterations >= 1,
-            "solver.max_newton_iterations",
-            "an integer ≥ 1",
-            self.max_newton_iterations,
-        )?;
-        let c = self.pgs_contraction;
-        check(c > 0.0 && c <= 1.0, "solver.pgs_contraction", "a number in (0, 1]", c)?;
-        if let Some(t) = self.time_limit_s {
-            positive(t, "solver.time_limit_s")?;
-        }
-        Ok(())
+        check_fields(self, SOLVER_FIELDS)
     }
 
     /// The solver options these parameters mean.
@@ -179,26 +178,27 @@ impl Default for Fidelity {
     }
 }
 
+/// The fidelity knobs' numeric fields and their ranges.
+pub(super) const FIDELITY_FIELDS: &Fields<Fidelity> = &[
+    (Range::int("fidelity.substeps", 1, 1000, "", "8"), |f| Some(f64::from(f.substeps))),
+    (Range::int("fidelity.friction_directions", 4, 64, "", "4; even"), |f| Some(f64::from(f.friction_directions))),
+    (Range::real("fidelity.contact_margin_mm", 0.0, 10.0, "mm", "0.1"), |f| Some(f.contact_margin_mm)),
+    (Range::real("fidelity.baumgarte", 0.0, 1.0, "", "0.2"), |f| Some(f.baumgarte)),
+    (Range::positive("fidelity.touching_tolerance", 10.0, "d_f", "the paper's 0.05"), |f| Some(f.touching_tolerance)),
+    (Range::real("fidelity.max_rotation_rad", 1e-5, 1.0, "rad", "0.00375"), |f| Some(f.max_rotation_rad)),
+    (Range::int("fidelity.max_splits", 1, 100_000, "", "512"), |f| Some(f64::from(f.max_splits))),
+    (Range::real("fidelity.anchor_compliance", 0.0, 1000.0, "", "0.01"), |f| Some(f.anchor_compliance)),
+    (Range::real("fidelity.allowed_overlap", 0.0, 1.0, "d_f", "0.01"), |f| Some(f.allowed_overlap)),
+    (Range::real("fidelity.overlap_correction", 0.0, 1.0, "", "0.8"), |f| Some(f.overlap_correction)),
+    (Range::int("fidelity.contact_rounds", 1, 1000, "", "10"), |f| Some(f64::from(f.contact_rounds))),
+];
+
 impl Fidelity {
     /// Checks every range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check(self.substeps >= 1, "fidelity.substeps", "an integer ≥ 1", self.substeps)?;
+        check_fields(self, FIDELITY_FIELDS)?;
         let nd = self.friction_directions;
-        check(nd >= 4 && nd.is_multiple_of(2), "fidelity.friction_directions", "an even integer ≥ 4", nd)?;
-        let m = self.contact_margin_mm;
-        check(m.is_finite() && m >= 0.0, "fidelity.contact_margin_mm", "a finite number ≥ 0", m)?;
-        let b = self.baumgarte;
-        check(b.is_finite() && (0.0..=1.0).contains(&b), "fidelity.baumgarte", "a number in [0, 1]", b)?;
-        positive(self.touching_tolerance, "fidelity.touching_tolerance")?;
-        positive(self.max_rotation_rad, "fidelity.max_rotation_rad")?;
-        check(self.max_splits >= 1, "fidelity.max_splits", "an integer ≥ 1", self.max_splits)?;
-        let a = self.anchor_compliance;
-        check(a.is_finite() && a >= 0.0, "fidelity.anchor_compliance", "a finite number ≥ 0", a)?;
-        let o = self.allowed_overlap;
-        check(o.is_finite() && o >= 0.0, "fidelity.allowed_overlap", "a finite number ≥ 0", o)?;
-        let c = self.overlap_correction;
-        check(c.is_finite() && (0.0..=1.0).contains(&c), "fidelity.overlap_correction", "a number in [0, 1]", c)?;
-        check(self.contact_rounds >= 1, "fidelity.contact_rounds", "an integer ≥ 1", self.contact_rounds)
+        check(nd.is_multiple_of(2), "fidelity.friction_directions", "an even integer", nd)
     }
 }
 

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check, positive, ConfigError};
+use super::{check_fields, ConfigError, Fields, Range};
 
 /// The machine, in user-facing units. Defaults: the paper's machine at its shared parameter
 /// point (700 rpm, 8 thou).
@@ -63,29 +63,76 @@ impl Default for Machine {
     }
 }
 
+/// The taker-in speed's range (a sweep's points and `case --speed` are checked against it).
+pub const SPEED_RANGE: Range = Range::real(
+    "machine.taker_in_speed_rpm",
+    10.0,
+    5000.0,
+    "rpm",
+    "taker-ins run at 400–1500 rpm; the tooth columns of a case grow with the speed",
+);
+/// The gauge's range.
+pub const GAUGE_RANGE: Range =
+    Range::positive("machine.gauge_thou", 100.0, "thou", "gauges are 7–40 thou; the paper's 8–16");
+
+/// The machine's numeric fields and their ranges.
+pub(super) const FIELDS: &Fields<Machine> = &[
+    (
+        Range::real("machine.taker_in_diameter_mm", 10.0, 1000.0, "mm", "taker-ins are 150–300 mm; the paper's 135"),
+        |m| Some(m.taker_in_diameter_mm),
+    ),
+    (SPEED_RANGE, |m| Some(m.taker_in_speed_rpm)),
+    (Range::real("machine.feed_roller_diameter_mm", 5.0, 500.0, "mm", "the paper's 57"), |m| {
+        Some(m.feed_roller_diameter_mm)
+    }),
+    (
+        Range::real(
+            "machine.feed_roller_speed_rpm",
+            0.01,
+            100.0,
+            "rpm",
+            "the paper's 0.8; the tooth columns of a case grow as it falls",
+        ),
+        |m| Some(m.feed_roller_speed_rpm),
+    ),
+    (GAUGE_RANGE, |m| Some(m.gauge_thou)),
+    (Range::real("machine.plate_angle_deg", 0.0, 80.0, "°", "the paper's 10"), |m| Some(m.plate_angle_deg)),
+    (
+        Range::real(
+            "machine.tooth_pitch_mm",
+            0.1,
+            20.0,
+            "mm",
+            "the paper's 0.8; the tooth columns of a case grow as it falls",
+        ),
+        |m| Some(m.tooth_pitch_mm),
+    ),
+    (Range::real("machine.column_offset_mm", 0.0, 10.0, "mm", "the paper's 0.5"), |m| Some(m.column_offset_mm)),
+    (
+        Range::real("machine.tooth_spacing_mm", 0.05, 20.0, "mm", "1.0 [R]; the teeth of a column grow as it falls"),
+        |m| Some(m.tooth_spacing_mm),
+    ),
+    (Range::positive("machine.tip_radius_mm", 1.0, "mm", "0.02 [R]"), |m| Some(m.tip_radius_mm)),
+    (
+        Range::real(
+            "machine.scale_up",
+            1.0,
+            100_000.0,
+            "",
+            "the paper's 500; at 1 a case is about 3 000 tooth columns",
+        ),
+        |m| Some(m.scale_up),
+    ),
+    (Range::positive("machine.gripping_distance_mm", 100.0, "mm", "3 [R]"), |m| Some(m.gripping_distance_mm)),
+    (Range::positive("machine.lx_slope", 100.0, "", "1 / cos β [R]"), |m| m.lx_slope),
+    (Range::positive("machine.lap_thickness_mm", 100.0, "mm", "the paper's 1"), |m| Some(m.lap_thickness_mm)),
+    (Range::int("machine.layers", 1, 1000, "", "the paper's 50"), |m| Some(f64::from(m.layers))),
+];
+
 impl Machine {
     /// Checks every range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        positive(self.taker_in_diameter_mm, "machine.taker_in_diameter_mm")?;
-        positive(self.taker_in_speed_rpm, "machine.taker_in_speed_rpm")?;
-        positive(self.feed_roller_diameter_mm, "machine.feed_roller_diameter_mm")?;
-        positive(self.feed_roller_speed_rpm, "machine.feed_roller_speed_rpm")?;
-        positive(self.gauge_thou, "machine.gauge_thou")?;
-        let b = self.plate_angle_deg;
-        check(b.is_finite() && (0.0..90.0).contains(&b), "machine.plate_angle_deg", "a number in [0, 90)", b)?;
-        positive(self.tooth_pitch_mm, "machine.tooth_pitch_mm")?;
-        let o = self.column_offset_mm;
-        check(o.is_finite() && o >= 0.0, "machine.column_offset_mm", "a finite number ≥ 0", o)?;
-        positive(self.tooth_spacing_mm, "machine.tooth_spacing_mm")?;
-        positive(self.tip_radius_mm, "machine.tip_radius_mm")?;
-        let k = self.scale_up;
-        check(k.is_finite() && k >= 1.0, "machine.scale_up", "a finite number ≥ 1", k)?;
-        positive(self.gripping_distance_mm, "machine.gripping_distance_mm")?;
-        if let Some(s) = self.lx_slope {
-            positive(s, "machine.lx_slope")?;
-        }
-        positive(self.lap_thickness_mm, "machine.lap_thickness_mm")?;
-        check(self.layers >= 1, "machine.layers", "an integer ≥ 1", self.layers)
+        check_fields(self, FIELDS)
     }
 }
 

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check, positive, ConfigError};
+use super::{check_fields, ConfigError, Fields, Range};
 
 /// The materials of MODEL.md §5.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -68,14 +68,30 @@ impl Material {
         }
     }
 
-    /// Checks every range.
+    /// Checks every range (of the preset with its overrides).
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let p = self.resolve();
-        positive(p.dtex, "material.dtex")?;
-        positive(p.density_g_cm3, "material.density_g_cm3")?;
-        check(p.friction.is_finite() && p.friction >= 0.0, "material.friction", "a finite number ≥ 0", p.friction)
+        check_fields(&self.resolve(), FIELDS)
     }
 }
+
+/// The material's numeric fields (as resolved) and their ranges.
+pub(super) const FIELDS: &Fields<MaterialProps> = &[
+    (Range::real("material.dtex", 0.1, 100.0, "dtex", "textile fibres are 0.5–20 dtex"), |p| Some(p.dtex)),
+    (
+        Range::real(
+            "material.density_g_cm3",
+            0.5,
+            10.0,
+            "g/cm³",
+            "polymers 0.9–1.6, glass 2.5, steel 7.9; a fibre's diameter falls with it",
+        ),
+        |p| Some(p.density_g_cm3),
+    ),
+    (
+        Range::real("material.friction", 0.0, 2.0, "", "fibre–fibre μ is 0.1–0.8; a solve's work grows fast with it"),
+        |p| Some(p.friction),
+    ),
+];
 
 #[cfg(test)]
 mod tests {

@@ -12,6 +12,7 @@
 mod fidelity;
 mod machine;
 mod material;
+mod range;
 mod tuft;
 
 use std::path::{Path, PathBuf};
@@ -19,9 +20,13 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 pub use fidelity::{Fidelity, Reductions, SolverParams};
-pub use machine::Machine;
+pub use machine::{Machine, GAUGE_RANGE, SPEED_RANGE};
 pub use material::{Material, MaterialPreset, MaterialProps};
+pub use range::{found as range_found, Range};
 pub use tuft::TuftParams;
+
+/// The largest configuration (or sweep) file read, bytes: a configuration is a few hundred bytes.
+pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
 /// Everything a case needs besides its (speed, gauge, tuft, layer).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -59,13 +64,21 @@ pub enum ConfigError {
         /// toml's message.
         message: String,
     },
+    /// A file's value outside its range.
+    #[error("{}: {source}", file.display())]
+    Invalid {
+        /// The file.
+        file: PathBuf,
+        /// The range error, naming the field.
+        source: Box<ConfigError>,
+    },
     /// A value outside its range.
     #[error("{field}: expected {expected}, found {found}")]
     OutOfRange {
         /// Dotted path of the field, e.g. `machine.taker_in_speed_rpm`.
         field: &'static str,
         /// What was expected.
-        expected: &'static str,
+        expected: String,
         /// The value found.
         found: String,
     },
@@ -76,13 +89,13 @@ impl CaseConfig {
     pub fn from_toml_str(text: &str, file: &Path) -> Result<Self, ConfigError> {
         let cfg: CaseConfig = toml::from_str(text)
             .map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string() })?;
-        cfg.validate()?;
+        cfg.validate().map_err(|e| ConfigError::Invalid { file: file.to_path_buf(), source: Box::new(e) })?;
         Ok(cfg)
     }
 
-    /// Reads and validates a TOML file.
+    /// Reads (at most [`MAX_FILE_BYTES`]) and validates a TOML file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::textfile::read(path, MAX_FILE_BYTES)
             .map_err(|e| ConfigError::Io { file: path.to_path_buf(), message: e.to_string() })?;
         Self::from_toml_str(&text, path)
     }
@@ -97,23 +110,34 @@ impl CaseConfig {
     }
 }
 
+/// A section's numeric fields: each one's range and how to read it (`None`: an optional field
+/// left unset, which passes).
+pub(crate) type Fields<T> = [(Range, fn(&T) -> Option<f64>)];
+
+/// Every numeric field's range, section by section (the README's table).
+pub fn ranges() -> Vec<Range> {
+    let mut all: Vec<Range> = machine::FIELDS.iter().map(|f| f.0).collect();
+    all.extend(material::FIELDS.iter().map(|f| f.0));
+    all.extend(tuft::FIELDS.iter().map(|f| f.0));
+    all.extend(fidelity::SOLVER_FIELDS.iter().map(|f| f.0));
+    all.extend(fidelity::FIDELITY_FIELDS.iter().map(|f| f.0));
+    // A field read several times (the box's three sides) is one row.
+    all.dedup();
+    all
+}
+
+/// Checks each field of a section against its range, in order; the first violation is returned.
+pub(crate) fn check_fields<T>(section: &T, fields: &Fields<T>) -> Result<(), ConfigError> {
+    fields.iter().try_for_each(|(range, get)| get(section).map_or(Ok(()), |v| range.check(v)))
+}
+
 /// `Ok` when `ok` holds, else the out-of-range error for `field`.
-pub(crate) fn check(
-    ok: bool,
-    field: &'static str,
-    expected: &'static str,
-    found: impl ToString,
-) -> Result<(), ConfigError> {
+pub(crate) fn check(ok: bool, field: &'static str, expected: &str, found: impl ToString) -> Result<(), ConfigError> {
     if ok {
         Ok(())
     } else {
-        Err(ConfigError::OutOfRange { field, expected, found: found.to_string() })
+        Err(ConfigError::OutOfRange { field, expected: expected.to_owned(), found: found.to_string() })
     }
-}
-
-/// `Ok` when `v` is finite and > 0.
-pub(crate) fn positive(v: f64, field: &'static str) -> Result<(), ConfigError> {
-    check(v.is_finite() && v > 0.0, field, "a finite number > 0", v)
 }
 
 #[cfg(test)]
@@ -150,15 +174,48 @@ mod tests {
     }
 
     #[test]
-    fn out_of_range_values_name_the_field() {
+    fn out_of_range_values_name_the_file_and_field() {
         let e = parse("[machine]\ntaker_in_speed_rpm = -700.0\n").unwrap_err();
-        assert!(matches!(e, ConfigError::OutOfRange { field: "machine.taker_in_speed_rpm", .. }), "{e}");
+        let ConfigError::Invalid { file, source } = &e else { panic!("{e}") };
+        assert_eq!(file, Path::new("case.toml"));
+        assert!(matches!(**source, ConfigError::OutOfRange { field: "machine.taker_in_speed_rpm", .. }), "{e}");
         let e = parse("[fidelity]\nfriction_directions = 3\n").unwrap_err();
-        assert!(e.to_string().starts_with("fidelity.friction_directions"), "{e}");
+        assert!(e.to_string().starts_with("case.toml: fidelity.friction_directions"), "{e}");
         let e = parse("[tuft]\nfibres = 0\n").unwrap_err();
-        assert!(e.to_string().starts_with("tuft.fibres"), "{e}");
+        assert!(e.to_string().starts_with("case.toml: tuft.fibres"), "{e}");
         let e = parse("[material]\nfriction = nan\n").unwrap_err();
-        assert!(e.to_string().starts_with("material.friction"), "{e}");
+        assert!(e.to_string().starts_with("case.toml: material.friction"), "{e}");
+    }
+
+    /// The values of issue 29 that aborted on allocation or ran without end are refused by name,
+    /// with the value and the range.
+    #[test]
+    fn values_that_would_make_work_unbounded_are_refused() {
+        for (text, field, found) in [
+            ("[machine]\nlayers = 4294967295\n", "machine.layers", "4294967295"),
+            ("[tuft]\nfibres = 4294967295\n", "tuft.fibres", "4294967295"),
+            ("[tuft]\nsegment_length_mm = 1e5\n", "tuft.segment_length_mm", "100000"),
+            ("[material]\nfriction = 100\n", "material.friction", "100"),
+            ("[material]\ndensity_g_cm3 = 1000\n", "material.density_g_cm3", "1000"),
+            ("[fidelity]\nsubsteps = 1000000000\n", "fidelity.substeps", "1000000000"),
+            ("[machine]\ntaker_in_speed_rpm = 1e300\n", "machine.taker_in_speed_rpm", "1e300"),
+            ("[tuft]\nbox_mm = [4.3, 1e9, 0.35]\n", "tuft.box_mm", "1000000000"),
+        ] {
+            let e = parse(text).unwrap_err().to_string();
+            assert!(e.starts_with(&format!("case.toml: {field}: expected ")), "{e}");
+            assert!(e.contains(" in ") && e.ends_with(found), "{e}");
+        }
+    }
+
+    /// Every range is one row of the README's table, so that the documented ranges are the
+    /// enforced ones; the default configuration lies inside every range.
+    #[test]
+    fn every_range_is_in_the_readme_and_holds_the_default() {
+        let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md")).unwrap();
+        let rows: Vec<String> = ranges().iter().map(Range::doc_row).collect();
+        let missing: Vec<&String> = rows.iter().filter(|r| !readme.contains(r.as_str())).collect();
+        assert!(missing.is_empty(), "README.md lacks these rows (the table should read):\n{}", rows.join("\n"));
+        assert!(CaseConfig::default().validate().is_ok());
     }
 
     #[test]

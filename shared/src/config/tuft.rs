@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{check, positive, ConfigError};
+use super::{check_fields, ConfigError, Fields, Range};
 
 /// How virtual tufts are made.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -48,22 +48,27 @@ impl Default for TuftParams {
     }
 }
 
+/// Each side of the tuft's box.
+const BOX: Range = Range::real("tuft.box_mm", 0.01, 100.0, "mm", "each side; 4.3 × 1.2 × 0.35 [R]");
+
+/// The generator's numeric fields and their ranges.
+pub(super) const FIELDS: &Fields<TuftParams> = &[
+    (Range::int("tuft.fibres", 2, 5000, "", "the paper's 200"), |t| Some(f64::from(t.fibres))),
+    (Range::int("tuft.segments", 1, 20, "", "the paper's 3"), |t| Some(f64::from(t.segments))),
+    (Range::real("tuft.segment_length_mm", 0.05, 10.0, "mm", "the paper's 1"), |t| Some(t.segment_length_mm)),
+    (Range::int("tuft.tufts", 1, 10_000, "", "the paper's 10"), |t| Some(f64::from(t.tufts))),
+    (BOX, |t| Some(t.box_mm[0])),
+    (BOX, |t| Some(t.box_mm[1])),
+    (BOX, |t| Some(t.box_mm[2])),
+    (Range::real("tuft.kappa", 0.0, 1000.0, "", "3 [R]; 1000 is all but straight along x"), |t| Some(t.kappa)),
+    (Range::real("tuft.bend_sd_deg", 0.0, 180.0, "°", "30 [R]"), |t| Some(t.bend_sd_deg)),
+    (Range::real("tuft.closing_gap_diameters", 0.0, 100.0, "d_f", "2 [R]"), |t| Some(t.closing_gap_diameters)),
+];
+
 impl TuftParams {
     /// Checks every range.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        check(self.fibres >= 2, "tuft.fibres", "an integer ≥ 2", self.fibres)?;
-        check(self.segments >= 1, "tuft.segments", "an integer ≥ 1", self.segments)?;
-        positive(self.segment_length_mm, "tuft.segment_length_mm")?;
-        check(self.tufts >= 1, "tuft.tufts", "an integer ≥ 1", self.tufts)?;
-        for v in self.box_mm {
-            positive(v, "tuft.box_mm")?;
-        }
-        let k = self.kappa;
-        check(k.is_finite() && k >= 0.0, "tuft.kappa", "a finite number ≥ 0", k)?;
-        let b = self.bend_sd_deg;
-        check(b.is_finite() && (0.0..=180.0).contains(&b), "tuft.bend_sd_deg", "a number in [0, 180]", b)?;
-        let g = self.closing_gap_diameters;
-        check(g.is_finite() && g >= 0.0, "tuft.closing_gap_diameters", "a finite number ≥ 0", g)
+        check_fields(self, FIELDS)
     }
 }
 

@@ -16,6 +16,7 @@ use super::roles::Role;
 use super::scene::{Scene, SceneParams};
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
+use crate::budget::Budget;
 use crate::config::CaseConfig;
 use crate::evaluate::{largest_assembly, touching_pairs};
 use crate::model::{FibreProps, Layer, TakerIn};
@@ -162,20 +163,47 @@ pub fn below_gauge(cfg: &CaseConfig, layer: u32) -> bool {
         && matches!(TakerIn::new(&cfg.machine).layer(layer, 0.0), Layer::BelowGauge)
 }
 
-/// Runs layer `layer` (1-based) of `tuft` at the configuration's parameter point.
-pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) -> CaseResult {
-    run_first_columns(cfg, tuft, layer, record_frames, None)
+/// A case stopped because its time budget ran out.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error("exceeded its time limit of {limit_s} s in tooth step {tooth_step} of {tooth_columns} (after {steps} steps)")]
+pub struct CaseOverBudget {
+    /// The limit, seconds.
+    pub limit_s: f64,
+    /// The tooth step it was in (1-based).
+    pub tooth_step: u32,
+    /// The case's tooth columns.
+    pub tooth_columns: u32,
+    /// Steps taken.
+    pub steps: u32,
 }
 
-/// [`run_case`], stopped after the first `limit` tooth columns when there is one (a hard scene's
-/// test of a case too long to run whole; `tooth_columns` is still the whole case's).
+/// Runs layer `layer` (1-based) of `tuft` at the configuration's parameter point.
+pub fn run_case(cfg: &CaseConfig, tuft: &Tuft, layer: u32, record_frames: bool) -> CaseResult {
+    run_first_columns(cfg, tuft, layer, record_frames, None, Budget::UNLIMITED)
+        .unwrap_or_else(|e| unreachable!("a case without a budget cannot exceed it: {e}"))
+}
+
+/// [`run_case`] within a time budget: the same result when it finishes in time, else the error.
+pub fn run_case_within(
+    cfg: &CaseConfig,
+    tuft: &Tuft,
+    layer: u32,
+    record_frames: bool,
+    budget: Budget,
+) -> Result<CaseResult, CaseOverBudget> {
+    run_first_columns(cfg, tuft, layer, record_frames, None, budget)
+}
+
+/// [`run_case_within`], stopped after the first `limit` tooth columns when there is one (a hard
+/// scene's test of a case too long to run whole; `tooth_columns` is still the whole case's).
 pub(super) fn run_first_columns(
     cfg: &CaseConfig,
     tuft: &Tuft,
     layer: u32,
     record_frames: bool,
     limit: Option<u32>,
-) -> CaseResult {
+    budget: Budget,
+) -> Result<CaseResult, CaseOverBudget> {
     let start = Instant::now();
     let t = TakerIn::new(&cfg.machine);
     let props = FibreProps::of_case(cfg);
@@ -215,12 +243,12 @@ pub(super) fn run_first_columns(
     };
     let (lx, columns) = match t.layer(layer, length) {
         Layer::BelowGauge if cfg.fidelity.reductions.skip_unreachable_layers => {
-            return no_dynamics(Reason::BelowGauge, None)
+            return Ok(no_dynamics(Reason::BelowGauge, None))
         }
         // With the reduction off, an unreachable layer runs with zero columns: nothing hooks it.
         Layer::BelowGauge => (t.gripping_distance_at(t.gauge), 0),
         Layer::NoCardingLength { gripping_distance } => {
-            return no_dynamics(Reason::NoCardingLength, Some(gripping_distance))
+            return Ok(no_dynamics(Reason::NoCardingLength, Some(gripping_distance)))
         }
         Layer::Carded { gripping_distance, columns, .. } => (gripping_distance, columns),
     };
@@ -245,6 +273,7 @@ pub(super) fn run_first_columns(
         capture,
     );
     let mut scene = Scene::new(&placed, teeth, scene_params(cfg, &t, &props));
+    scene.budget = budget;
     let mut frames = Vec::new();
     if record_frames {
         frames.push(frame(&scene, 0));
@@ -255,6 +284,12 @@ pub(super) fn run_first_columns(
     'steps: for j in 0..run.max(1) {
         for _ in 0..substeps {
             scene.step();
+            budget.check().map_err(|e| CaseOverBudget {
+                limit_s: e.limit_s,
+                tooth_step: j + 1,
+                tooth_columns: columns,
+                steps: scene.steps,
+            })?;
             if scene.invariants.non_finite {
                 break 'steps;
             }
@@ -271,7 +306,7 @@ pub(super) fn run_first_columns(
     let (w, withdrawn) = w_of(&scene.chains(), tuft.radius, touching);
     let mut stages = scene.times;
     stages.evaluate = clock.elapsed().as_secs_f64();
-    CaseResult {
+    Ok(CaseResult {
         w_percent: w,
         carded: true,
         reason,
@@ -288,7 +323,7 @@ pub(super) fn run_first_columns(
         stages,
         seconds: start.elapsed().as_secs_f64(),
         frames,
-    }
+    })
 }
 
 #[cfg(test)]
@@ -318,6 +353,26 @@ mod tests {
         assert!((1..=50).all(|k| !below_gauge(&cfg, k)), "with the reduction off every layer runs");
     }
 
+    /// A budget changes no result within it; once it has run out the case stops with the limit
+    /// and where it was, and a tuft's generation stops likewise.
+    #[test]
+    fn a_case_within_its_budget_is_unchanged_and_one_past_it_stops() {
+        let mut cfg = CaseConfig::default();
+        cfg.tuft.fibres = 40;
+        let tuft = crate::tuft::for_case(&cfg, 0).expect("a tuft");
+        let timeless = |r: CaseResult| CaseResult { stages: StageTimes::default(), seconds: 0.0, ..r };
+        let long = Budget::starting_now(Some(std::time::Duration::from_secs(3600)));
+        let within = run_first_columns(&cfg, &tuft, 50, false, Some(2), long).expect("within an hour");
+        let free = run_first_columns(&cfg, &tuft, 50, false, Some(2), Budget::UNLIMITED).expect("no budget");
+        assert!(timeless(within) == timeless(free));
+        let none = Budget::starting_now(Some(std::time::Duration::ZERO));
+        let e = run_first_columns(&cfg, &tuft, 50, false, None, none).unwrap_err();
+        assert_eq!((e.limit_s, e.tooth_step, e.steps), (0.0, 1, 0), "{e}");
+        assert!(e.to_string().starts_with("exceeded its time limit of 0 s in tooth step 1 of "), "{e}");
+        let e = crate::tuft::for_case_within(&cfg, 0, none).unwrap_err();
+        assert!(!e.reason.is_input_fault() && e.to_string().contains("exceeded the time limit of 0 s"), "{e}");
+    }
+
     /// The broad phase only saves work: without it, the first columns of a carded case take the
     /// same steps to the bit, frame by frame.
     #[test]
@@ -325,11 +380,11 @@ mod tests {
         let mut cfg = CaseConfig::default();
         cfg.tuft.fibres = 40;
         let tuft = crate::tuft::for_case(&cfg, 0).expect("a tuft");
-        let with = run_first_columns(&cfg, &tuft, 50, true, Some(3));
+        let with = run_first_columns(&cfg, &tuft, 50, true, Some(3), Budget::UNLIMITED).unwrap();
         cfg.fidelity.reductions.broad_phase = false;
         let t = TakerIn::new(&cfg.machine);
         assert!(!scene_params(&cfg, &t, &FibreProps::of_case(&cfg)).broad_phase, "the switch reaches the scene");
-        let without = run_first_columns(&cfg, &tuft, 50, true, Some(3));
+        let without = run_first_columns(&cfg, &tuft, 50, true, Some(3), Budget::UNLIMITED).unwrap();
         assert!(with.solver.solves > 0 && with.fibres_carded > 0, "{:?}", with.solver);
         let timeless = |r: &CaseResult| CaseResult { stages: StageTimes::default(), seconds: 0.0, ..r.clone() };
         assert!(timeless(&with) == timeless(&without), "{:?}\n{:?}", with.solver, without.solver);

@@ -153,7 +153,8 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
 /// columns: it must card, with no NaN, every solve converged and every invariant held.
 fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32, limit: Option<u32>) -> super::CaseResult {
     let tuft = crate::tuft::for_case(cfg, 0).expect("the tuft is made");
-    let r = super::case::run_first_columns(cfg, &tuft, layer, false, limit);
+    let r = super::case::run_first_columns(cfg, &tuft, layer, false, limit, crate::budget::Budget::UNLIMITED)
+        .expect("no budget");
     let (v, i) = (&r.solver, &r.invariants);
     println!(
         "{name}: W {:.1} %, at most {} of {} columns, {} steps, {:.2} s; solves {} (largest {}), fall-backs {}, not converged {}, \

@@ -23,7 +23,7 @@ pub mod scene;
 pub mod stats;
 pub mod teeth;
 
-pub use case::{below_gauge, run_case, CaseResult, Frame, Reason};
+pub use case::{below_gauge, run_case, run_case_within, CaseOverBudget, CaseResult, Frame, Reason};
 
 /// The version of the model: bump it whenever a change of the physics or the numerics changes a
 /// case's results. It enters every case key and a sweep's configuration hash, so results of an

@@ -162,8 +162,8 @@ impl RunDir {
             return Err(not_a_run(&format!("it has a {JOURNAL_FILE} but no {MANIFEST_FILE}")));
         }
         let spec = spec_file_text(plan, spec_text);
-        match fs::read(&spec_path) {
-            Ok(bytes) if bytes == spec.as_bytes() => {}
+        match crate::textfile::read(&spec_path, crate::config::MAX_FILE_BYTES) {
+            Ok(text) if text == spec => {}
             Ok(_) => return Err(not_a_run(&format!("it has a {SPEC_FILE} of another sweep, and no {MANIFEST_FILE}"))),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_atomic(&spec_path, spec.as_bytes())?,
             Err(e) => return Err(io_error(&spec_path, "read")(e)),
@@ -224,7 +224,7 @@ fn manifest_json(m: &Manifest) -> String {
 
 fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join(MANIFEST_FILE);
-    let text = fs::read_to_string(&path).map_err(io_error(&path, "read"))?;
+    let text = crate::textfile::read(&path, crate::config::MAX_FILE_BYTES).map_err(io_error(&path, "read"))?;
     let not_a_run = |problem: String| SweepError::NotARunDir { dir: dir.to_path_buf(), problem };
     let manifest: Manifest = serde_json::from_str(&text)
         .map_err(|e| not_a_run(format!("its {MANIFEST_FILE} is not a tuftsweep manifest ({e})")))?;

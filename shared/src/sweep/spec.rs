@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::SweepError;
-use crate::config::CaseConfig;
+use crate::config::{CaseConfig, Range, GAUGE_RANGE, SPEED_RANGE};
 
 /// The embedded default sweep (the paper's speed and gauge series), as TOML text; the same text
 /// as `sweeps/paper.toml`.
@@ -17,6 +17,13 @@ pub const DEFAULT_SWEEP_NAME: &str = "(the default sweep)";
 
 /// The series name of grid points.
 pub const GRID: &str = "grid";
+
+/// The most parameter points a sweep may list (its series' and grid's points, repeats counted).
+pub const MAX_POINTS: u64 = 10_000;
+
+/// The most cases a sweep may have (distinct points × `tuft.tufts` × `machine.layers`): a study
+/// larger than that is several sweeps.
+pub const MAX_CASES: u64 = 1_000_000;
 
 /// A sweep: the configuration every point starts from, and the points.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -60,14 +67,18 @@ fn field_error(file: &Path, field: String, expected: &str, found: impl ToString)
     SweepError::Field { file: file.to_path_buf(), field, expected: expected.to_string(), found: found.to_string() }
 }
 
-/// Checks one list of speeds or gauges: not empty, every value finite and > 0, none twice.
-fn check_values(file: &Path, field: &str, values: &[f64]) -> Result<(), SweepError> {
+/// Checks one list of speeds or gauges: not empty, not longer than [`MAX_POINTS`], every value in
+/// its range, none twice.
+fn check_values(file: &Path, field: &str, values: &[f64], range: &Range) -> Result<(), SweepError> {
     if values.is_empty() {
         return Err(field_error(file, field.to_string(), "at least one value", "[]"));
     }
+    if values.len() as u64 > MAX_POINTS {
+        return Err(field_error(file, field.to_string(), &format!("at most {MAX_POINTS} values"), values.len()));
+    }
     for (i, &v) in values.iter().enumerate() {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(field_error(file, format!("{field}[{i}]"), "a finite number > 0", v));
+        if !range.contains(v) {
+            return Err(field_error(file, format!("{field}[{i}]"), &range.expected(), crate::config::range_found(v)));
         }
         if values[..i].contains(&v) {
             return Err(field_error(file, format!("{field}[{i}]"), "each value once", format!("{v} again")));
@@ -85,9 +96,10 @@ impl SweepSpec {
         Ok(spec)
     }
 
-    /// Reads and validates a sweep file; returns it with its text (for the run folder).
+    /// Reads (at most [`crate::config::MAX_FILE_BYTES`]) and validates a sweep file; returns it
+    /// with its text (for the run folder).
     pub fn load(path: &Path) -> Result<(Self, String), SweepError> {
-        let text = std::fs::read_to_string(path)
+        let text = crate::textfile::read(path, crate::config::MAX_FILE_BYTES)
             .map_err(|e| SweepError::Io { file: path.to_path_buf(), message: e.to_string() })?;
         Ok((Self::from_toml_str(&text, path)?, text))
     }
@@ -123,8 +135,8 @@ impl SweepSpec {
             if self.series[..i].iter().any(|o| o.name == s.name) {
                 return Err(field_error(file, at("name"), "a name no other series has", format!("{:?} again", s.name)));
             }
-            check_values(file, &at("speed_rpm"), &s.speed_rpm)?;
-            check_values(file, &at("gauge_thou"), &s.gauge_thou)?;
+            check_values(file, &at("speed_rpm"), &s.speed_rpm, &SPEED_RANGE)?;
+            check_values(file, &at("gauge_thou"), &s.gauge_thou, &GAUGE_RANGE)?;
             if s.speed_rpm.len() > 1 && s.gauge_thou.len() > 1 {
                 return Err(field_error(
                     file,
@@ -135,8 +147,31 @@ impl SweepSpec {
             }
         }
         if let Some(g) = &self.grid {
-            check_values(file, "grid.speed_rpm", &g.speed_rpm)?;
-            check_values(file, "grid.gauge_thou", &g.gauge_thou)?;
+            check_values(file, "grid.speed_rpm", &g.speed_rpm, &SPEED_RANGE)?;
+            check_values(file, "grid.gauge_thou", &g.gauge_thou, &GAUGE_RANGE)?;
+        }
+        // Sizes before anything is built from them (each list is at most MAX_POINTS long, so the
+        // products fit in a u64).
+        let lists = self.series.iter().map(|s| (&s.speed_rpm, &s.gauge_thou));
+        let listed: u64 = lists
+            .chain(self.grid.iter().map(|g| (&g.speed_rpm, &g.gauge_thou)))
+            .map(|(v, g)| v.len() as u64 * g.len() as u64)
+            .sum();
+        if listed > MAX_POINTS {
+            let what = format!("at most {MAX_POINTS} parameter points (series and grid together)");
+            return Err(field_error(file, "series".into(), &what, format!("{listed} points")));
+        }
+        let distinct: std::collections::HashSet<(u64, u64)> =
+            self.raw_points().map(|(v, g)| (v.to_bits(), g.to_bits())).collect();
+        let points = distinct.len() as u64;
+        let cases = points * u64::from(self.config.tuft.tufts) * u64::from(self.config.machine.layers);
+        if cases > MAX_CASES {
+            return Err(field_error(
+                file,
+                "config.tuft.tufts × config.machine.layers × points".into(),
+                &format!("at most {MAX_CASES} cases (split a larger study into several sweeps)"),
+                format!("{} × {} × {points} = {cases} cases", self.config.tuft.tufts, self.config.machine.layers),
+            ));
         }
         for (speed_rpm, gauge_thou) in self.raw_points() {
             self.point_config(speed_rpm, gauge_thou).validate().map_err(|source| SweepError::Point {
@@ -233,9 +268,9 @@ mod tests {
     #[test]
     fn unknown_fields_are_named() {
         let m =
-            message("[config.fidelity]\nsubstep = 2\n[[series]]\nname = \"a\"\nspeed_rpm = [1]\ngauge_thou = [1]\n");
+            message("[config.fidelity]\nsubstep = 2\n[[series]]\nname = \"a\"\nspeed_rpm = [600]\ngauge_thou = [10]\n");
         assert!(m.contains("my.toml") && m.contains("substep"), "{m}");
-        let m = message("[[series]]\nname = \"a\"\nspeeds = [1]\nspeed_rpm = [1]\ngauge_thou = [1]\n");
+        let m = message("[[series]]\nname = \"a\"\nspeeds = [1]\nspeed_rpm = [600]\ngauge_thou = [10]\n");
         assert!(m.contains("speeds"), "{m}");
         let m = message("[grids]\n");
         assert!(m.contains("grids"), "{m}");
@@ -244,10 +279,15 @@ mod tests {
     #[test]
     fn bad_values_name_the_file_field_and_index() {
         let series = |speeds: &str, gauges: &str| {
-            format!("[[series]]\nname = \"a\"\nspeed_rpm = [1]\ngauge_thou = [1]\n[[series]]\nname = \"b\"\nspeed_rpm = {speeds}\ngauge_thou = {gauges}\n")
+            format!("[[series]]\nname = \"a\"\nspeed_rpm = [600]\ngauge_thou = [10]\n[[series]]\nname = \"b\"\nspeed_rpm = {speeds}\ngauge_thou = {gauges}\n")
         };
         let m = message(&series("[500, -600]", "[8]"));
-        assert!(m.starts_with("my.toml: series[1].speed_rpm[1]: expected a finite number > 0, found -600"), "{m}");
+        assert!(
+            m.starts_with("my.toml: series[1].speed_rpm[1]: expected a number in [10, 5000] rpm, found -600"),
+            "{m}"
+        );
+        let m = message(&series("[500, 1e18]", "[8]"));
+        assert!(m.contains("series[1].speed_rpm[1]: expected a number in [10, 5000] rpm, found 1e18"), "{m}");
         let m = message(&series("[500]", "[0]"));
         assert!(m.contains("series[1].gauge_thou[0]"), "{m}");
         let m = message(&series("[500, nan]", "[8]"));
@@ -263,18 +303,39 @@ mod tests {
         let m = message("[grid]\nspeed_rpm = [500]\ngauge_thou = [-8]\n");
         assert!(m.contains("grid.gauge_thou[0]"), "{m}");
         let m = message("[config.fidelity]\nsubsteps = 0\n[grid]\nspeed_rpm = [500]\ngauge_thou = [8]\n");
-        assert!(m.starts_with("my.toml: config.fidelity.substeps: expected an integer ≥ 1"), "{m}");
+        assert!(m.starts_with("my.toml: config.fidelity.substeps: expected an integer in 1 ..= 1000"), "{m}");
     }
 
     #[test]
     fn series_names_are_checked() {
         let two = |a: &str, b: &str| {
-            format!("[[series]]\nname = \"{a}\"\nspeed_rpm = [1]\ngauge_thou = [1]\n[[series]]\nname = \"{b}\"\nspeed_rpm = [2]\ngauge_thou = [1]\n")
+            format!("[[series]]\nname = \"{a}\"\nspeed_rpm = [600]\ngauge_thou = [10]\n[[series]]\nname = \"{b}\"\nspeed_rpm = [700]\ngauge_thou = [10]\n")
         };
         assert!(message(&two("a", "a")).contains("series[1].name: expected a name no other series has"));
         assert!(message(&two("a", "")).contains("series[1].name"));
         assert!(message(&two("grid", "a")).contains("series[0].name"));
         assert!(parse(&two("a", "b")).is_ok());
+    }
+
+    /// A sweep's size is checked before anything is built from it: too many points or cases is
+    /// an error naming the fields, found at once (not after minutes of planning).
+    #[test]
+    fn a_sweep_too_large_is_refused_before_it_is_built() {
+        let list = |n: usize, from: f64| {
+            let v: Vec<String> = (0..n).map(|i| format!("{}", from + 0.01 * i as f64)).collect();
+            format!("[{}]", v.join(", "))
+        };
+        let start = std::time::Instant::now();
+        let m = message(&format!("[grid]\nspeed_rpm = {}\ngauge_thou = {}\n", list(300, 500.0), list(300, 8.0)));
+        assert!(m.contains("series: expected at most 10000 parameter points") && m.contains("90000 points"), "{m}");
+        let m = message(&format!("[grid]\nspeed_rpm = {}\ngauge_thou = [8]\n", list(10_001, 500.0)));
+        assert!(m.contains("grid.speed_rpm: expected at most 10000 values, found 10001"), "{m}");
+        let m = message("[config.tuft]\ntufts = 10000\n[config.machine]\nlayers = 1000\n[grid]\nspeed_rpm = [500]\ngauge_thou = [8]\n");
+        assert!(m.contains("expected at most 1000000 cases") && m.contains("10000 × 1000 × 1 = 10000000 cases"), "{m}");
+        assert!(start.elapsed().as_secs_f64() < 5.0, "{:?}", start.elapsed());
+        // Repeated points count once: 1000 points of 10 tufts × 100 layers is the most.
+        let ok = format!("[config.machine]\nlayers = 100\n[[series]]\nname = \"a\"\nspeed_rpm = {}\ngauge_thou = [8]\n[[series]]\nname = \"b\"\nspeed_rpm = [500]\ngauge_thou = [8]\n", list(1000, 500.0));
+        assert!(parse(&ok).is_ok());
     }
 
     #[test]

@@ -257,6 +257,9 @@ pub(super) fn close_gaps(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) ->
     for _ in 0..p.closing_rounds {
         let mut settled = false;
         for _ in 0..p.closing_sweeps {
+            if p.budget.exceeded() {
+                return Closing { bonds: chosen, kept: bonds.len(), sweeps };
+            }
             sweeps += 1;
             let (open, overlap) = sweep(fibres, &bonds, &mut near, p);
             if open <= 0.0 && overlap <= slop {

@@ -13,6 +13,7 @@
 use nalgebra::Vector3;
 
 use super::close::close_gaps;
+use crate::budget::Budget;
 use crate::contact::{candidate_pairs, segments_of};
 use crate::evaluate::{touching_pairs, UnionFind};
 use crate::geometry::{capsule_gap, contact_normal};
@@ -44,6 +45,8 @@ pub struct CompactParams {
     /// Gap closing: floor of a fibre's radius of gyration about any axis in the rigid-body metric,
     /// mm [0.1 = 0.1 l]: without it a nearly straight fibre would spin about its own axis.
     pub gyration_radius: f64,
+    /// The time budget: compaction stops early once it has run out [none].
+    pub budget: Budget,
 }
 
 impl Default for CompactParams {
@@ -59,6 +62,7 @@ impl Default for CompactParams {
             closing_sweeps: 800,
             closing_rounds: 4,
             gyration_radius: 0.1,
+            budget: Budget::UNLIMITED,
         }
     }
 }
@@ -100,7 +104,7 @@ pub fn compact(fibres: &mut [Vec<Vector3<f64>>], p: &CompactParams) -> Compactio
             degree[j] += 1;
         }
         let (assemblies, isolated) = (uf.sets(), degree.iter().filter(|&&d| d == 0).count());
-        if (assemblies <= 1 && isolated == 0) || iterations >= p.max_steps {
+        if (assemblies <= 1 && isolated == 0) || iterations >= p.max_steps || p.budget.exceeded() {
             return Compaction {
                 bonds: closing.bonds,
                 bonds_kept: closing.kept,

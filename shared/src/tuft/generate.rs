@@ -17,6 +17,7 @@ use nalgebra::{Unit, UnitQuaternion, Vector3};
 
 use super::close::centre_of_mass;
 use super::{compact, CompactParams, Tuft, TuftError};
+use crate::budget::{Budget, OverBudget};
 use crate::config::TuftParams;
 use crate::geometry::capsule_gap;
 use crate::rng::Rng;
@@ -118,11 +119,25 @@ fn overlaps(
 /// fibre radius and `touching` the touching tolerance (mm, MODEL.md §8). Bit-for-bit
 /// reproducible.
 pub fn generate(p: &TuftParams, index: u32, radius: f64, touching: f64) -> Result<Tuft, TuftError> {
+    generate_within(p, index, radius, touching, Budget::UNLIMITED)
+}
+
+/// [`generate`] within a time budget: once it runs out, generation stops with
+/// [`TuftError::OverBudget`]; within it, the tuft is the same to the bit.
+pub fn generate_within(
+    p: &TuftParams,
+    index: u32,
+    radius: f64,
+    touching: f64,
+    budget: Budget,
+) -> Result<Tuft, TuftError> {
     let seed = tuft_seed(p.seed, index);
     let mut rng = Rng::new(seed);
     let mut fibres: Vec<Vec<Vector3<f64>>> = Vec::with_capacity(p.fibres as usize);
     let mut boxes = Vec::with_capacity(p.fibres as usize);
+    let over = |stage: &'static str, limit: OverBudget| TuftError::OverBudget { seed, stage, limit_s: limit.limit_s };
     for f in 0..p.fibres as usize {
+        budget.check().map_err(|e| over("placing the fibres", e))?;
         let fibre = (0..ATTEMPTS)
             .filter_map(|_| draw_fibre(&mut rng, p))
             .find(|fib| !overlaps(fib, &fibres, &boxes, radius))
@@ -131,8 +146,9 @@ pub fn generate(p: &TuftParams, index: u32, radius: f64, touching: f64) -> Resul
         fibres.push(fibre);
     }
     let closing_gap = p.closing_gap_diameters * 2.0 * radius;
-    let params = CompactParams { radius, touching, closing_gap, ..CompactParams::default() };
+    let params = CompactParams { radius, touching, closing_gap, budget, ..CompactParams::default() };
     let compaction = compact(&mut fibres, &params);
+    budget.check().map_err(|e| over("compacting", e))?;
     if compaction.assemblies != 1 || compaction.isolated > 0 {
         return Err(TuftError::NotConnected {
             seed,

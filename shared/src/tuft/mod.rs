@@ -13,7 +13,9 @@ use crate::config::CaseConfig;
 use crate::model::FibreProps;
 
 pub use compact::{compact, CompactParams, Compaction};
-pub use generate::{generate, tuft_seed};
+pub use generate::{generate, generate_within, tuft_seed};
+
+use crate::budget::Budget;
 
 /// One generated tuft.
 #[derive(Clone, Debug, PartialEq)]
@@ -44,8 +46,14 @@ impl Tuft {
 /// configuration's touching tolerance. What every command and the worker run a case on; its error
 /// names the tuft, so that each caller reports it the same way.
 pub fn for_case(cfg: &CaseConfig, index: u32) -> Result<Tuft, CaseTuftError> {
+    for_case_within(cfg, index, Budget::UNLIMITED)
+}
+
+/// [`for_case`] within a time budget.
+pub fn for_case_within(cfg: &CaseConfig, index: u32, budget: Budget) -> Result<Tuft, CaseTuftError> {
     let props = FibreProps::of_case(cfg);
-    generate(&cfg.tuft, index, props.radius(), props.touching_mm(cfg)).map_err(|reason| CaseTuftError { index, reason })
+    generate_within(&cfg.tuft, index, props.radius(), props.touching_mm(cfg), budget)
+        .map_err(|reason| CaseTuftError { index, reason })
 }
 
 /// Tuft `index` of a case could not be made.
@@ -61,8 +69,12 @@ pub struct CaseTuftError {
 /// Why a tuft could not be made.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum TuftError {
-    /// A fibre could not be placed without overlapping the others.
-    #[error("tuft seed {seed}: fibre {fibre} could not be placed without overlap in {attempts} attempts")]
+    /// A fibre could not be placed without overlapping the others: the input's fault (the fibres
+    /// do not fit their box).
+    #[error(
+        "tuft seed {seed}: fibre {fibre} could not be placed without overlap in {attempts} attempts: the fibres do \
+         not fit their box (tuft.fibres, tuft.segments, tuft.segment_length_mm, tuft.box_mm)"
+    )]
     Placement {
         /// The tuft's seed.
         seed: u64,
@@ -74,7 +86,7 @@ pub enum TuftError {
     /// Compaction did not produce one touching assembly.
     #[error(
         "tuft seed {seed}: compaction left {assemblies} assemblies ({isolated} isolated fibres) after {iterations} iterations; \
-         a tuft must be one assembly"
+         a tuft must be one assembly (tuft.box_mm, tuft.fibres, tuft.closing_gap_diameters)"
     )]
     NotConnected {
         /// The tuft's seed.
@@ -86,6 +98,24 @@ pub enum TuftError {
         /// Iterations run.
         iterations: usize,
     },
+    /// Generation ran out of its time budget.
+    #[error("tuft seed {seed}: {stage}: exceeded the time limit of {limit_s} s")]
+    OverBudget {
+        /// The tuft's seed.
+        seed: u64,
+        /// What it was doing.
+        stage: &'static str,
+        /// The limit, seconds.
+        limit_s: f64,
+    },
+}
+
+impl TuftError {
+    /// True when the configuration is at fault (the same input fails the same way every time),
+    /// not the time budget.
+    pub fn is_input_fault(&self) -> bool {
+        !matches!(self, TuftError::OverBudget { .. })
+    }
 }
 
 #[cfg(test)]

@@ -69,9 +69,13 @@ pub fn read_problem(path: &Path, q_path: Option<&Path>) -> Result<Lcp, ReadError
     }
 }
 
-/// Reads a whole file as text.
+/// The largest problem (or q) file read, bytes: a dense problem of about 4 000 unknowns, or a sparse
+/// one of millions of entries.
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
+
+/// Reads a whole file (at most [`MAX_FILE_BYTES`]) as text.
 pub(crate) fn read_text(path: &Path) -> Result<String, ReadError> {
-    std::fs::read_to_string(path).map_err(|source| ReadError::Io { file: path.to_path_buf(), source })
+    crate::textfile::read(path, MAX_FILE_BYTES).map_err(|source| ReadError::Io { file: path.to_path_buf(), source })
 }
 
 /// An [`ReadError::Invalid`] for `file`.

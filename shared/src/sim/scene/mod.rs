@@ -35,6 +35,7 @@ use super::projection::{project_contacts, worst_new_overlap, ContactKey, Looked}
 use super::roles::Role;
 use super::stats::{Invariants, SolverStats, StageTimes};
 use super::teeth::Teeth;
+use crate::budget::Budget;
 use crate::contact::NearList;
 use crate::lcp::SolveOptions;
 
@@ -138,6 +139,9 @@ pub struct Scene {
     pub retried: u32,
     /// Of those, the ones taken again for a new overlap.
     pub overlap_retries: u32,
+    /// The case's time budget: once it has run out, a sub-step stops between its steps and solves
+    /// stop at once (the case is then failed by its caller) [none].
+    pub budget: Budget,
 }
 
 /// A step that leaves a pair overlapping deeper than this (fraction of d_f, beyond the allowed
@@ -182,6 +186,7 @@ impl Scene {
             steps: 0,
             retried: 0,
             overlap_retries: 0,
+            budget: Budget::UNLIMITED,
         }
     }
 
@@ -195,7 +200,8 @@ impl Scene {
         self.roles.iter().any(|r| matches!(r, Role::Gripped(_) | Role::Held))
     }
 
-    /// One sub-step, split into equal steps where the scene moves fast (`max_rotation`, margin).
+    /// One sub-step, split into equal steps where the scene moves fast (`max_rotation`, margin);
+    /// left unfinished once the budget has run out.
     pub fn step(&mut self) {
         let p = &self.params;
         let w_max = self.fibres.iter().flatten().map(|s| s.w.norm()).fold(0.0, f64::max);
@@ -210,6 +216,9 @@ impl Scene {
         // a tooth), or that left too deep a new overlap, is taken again, split finer, from the
         // saved state.
         while done < h_sub * (1.0 - 1e-9) {
+            if self.budget.exceeded() {
+                return;
+            }
             self.h = (h_sub / f64::from(k)).min(h_sub - done);
             // Pairs are looked at within the margin (per sub-step, so scaled to this step),
             // widened to what two of the fastest points can close in the step (with a reserve for

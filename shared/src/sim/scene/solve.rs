@@ -259,7 +259,12 @@ impl Scene {
         }
         let lcp = assemble(cands, island, terms, offsets);
         self.times.assemble += lap(clock);
-        let mut r = solve_warm(&lcp, &z0, o);
+        // A solve may take no longer than the case has left.
+        let mut o = *o;
+        if let Some(left) = self.budget.remaining_s() {
+            o.time_limit = Some(o.time_limit.map_or(left, |t| t.min(left)));
+        }
+        let mut r = solve_warm(&lcp, &z0, &o);
         self.times.solve += lap(clock);
         if !prior.is_empty() {
             prior.append(&mut r.stages);
