@@ -6,33 +6,37 @@
 
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use shared::budget::Budget;
 use shared::config::CaseConfig;
 use shared::protocol::{CaseOutcome, CaseTask};
-use shared::sim::run_case;
+use shared::sim::run_case_within;
 use shared::tuft::{self, Tuft};
 
 /// The worker's state between cases: the base configuration and the tufts made so far, or why
 /// one could not be made.
 pub struct Runner {
     base: CaseConfig,
+    /// Each case's time limit, tuft generation included (none: unlimited).
+    limit: Option<Duration>,
     tufts: HashMap<u32, Result<Tuft, String>>,
     /// Tufts generated (or attempted) so far.
     generated: usize,
 }
 
 impl Runner {
-    /// A runner over the sweep's base configuration.
-    pub fn new(base: CaseConfig) -> Self {
-        Self { base, tufts: HashMap::new(), generated: 0 }
+    /// A runner over the sweep's base configuration, each case within `limit`.
+    pub fn new(base: CaseConfig, limit: Option<Duration>) -> Self {
+        Self { base, limit, tufts: HashMap::new(), generated: 0 }
     }
 
     /// Runs `task`; never panics.
     pub fn run(&mut self, task: &CaseTask) -> CaseOutcome {
         let start = Instant::now();
-        let result = catch_unwind(AssertUnwindSafe(|| self.try_run(task)));
+        let budget = Budget::starting_now(self.limit);
+        let result = catch_unwind(AssertUnwindSafe(|| self.try_run(task, budget)));
         let seconds = start.elapsed().as_secs_f64();
         match result {
             Ok(Ok(outcome)) => CaseOutcome { seconds, ..outcome },
@@ -41,7 +45,7 @@ impl Runner {
         }
     }
 
-    fn try_run(&mut self, task: &CaseTask) -> anyhow::Result<CaseOutcome> {
+    fn try_run(&mut self, task: &CaseTask, budget: Budget) -> anyhow::Result<CaseOutcome> {
         let mut cfg = self.base.clone();
         cfg.machine.taker_in_speed_rpm = task.speed_rpm;
         cfg.machine.gauge_thou = task.gauge_thou;
@@ -50,10 +54,10 @@ impl Runner {
         let generated = &mut self.generated;
         let tuft = self.tufts.entry(task.tuft).or_insert_with(|| {
             *generated += 1;
-            tuft::for_case(&cfg, task.tuft).map_err(|e| e.to_string())
+            tuft::for_case_within(&cfg, task.tuft, budget).map_err(|e| e.to_string())
         });
         let tuft = tuft.as_ref().map_err(|e| anyhow::anyhow!("{e}"))?;
-        let result = run_case(&cfg, tuft, task.layer, false);
+        let result = run_case_within(&cfg, tuft, task.layer, false, budget)?;
         if result.invariants.non_finite || !result.w_percent.is_finite() {
             anyhow::bail!("the case produced non-finite values (W = {})", result.w_percent);
         }
@@ -79,7 +83,7 @@ mod tests {
     fn a_case_below_the_gauge_runs_and_an_invalid_point_fails_with_its_reason() {
         let mut cfg = CaseConfig::default();
         cfg.tuft.fibres = cfg.tuft.fibres.min(40);
-        let mut r = Runner::new(cfg);
+        let mut r = Runner::new(cfg, None);
         let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 1, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
         let o = r.run(&task);
         assert!(!o.is_failed(), "{:?}", o.failure);
@@ -91,6 +95,21 @@ mod tests {
         assert!(o.failure.as_str().contains("taker_in_speed_rpm"), "{}", o.failure.as_str());
     }
 
+    /// A case past its time limit fails with the limit in its reason; the next case has its own.
+    #[test]
+    fn a_case_past_its_time_limit_fails_with_the_limit() {
+        let mut cfg = CaseConfig::default();
+        cfg.tuft.fibres = 40;
+        let mut r = Runner::new(cfg, Some(Duration::ZERO));
+        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let o = r.run(&task);
+        assert!(
+            o.is_failed() && o.failure.as_str().contains("exceeded the time limit of 0 s"),
+            "{}",
+            o.failure.as_str()
+        );
+    }
+
     /// A tuft that cannot be made (fibres that do not fit their box) fails each of its cases
     /// with generation's reason, and is attempted once, not once a case.
     #[test]
@@ -98,7 +117,7 @@ mod tests {
         let mut cfg = CaseConfig::default();
         cfg.tuft.fibres = 400;
         cfg.tuft.box_mm = [4.3, 0.05, 0.05];
-        let mut r = Runner::new(cfg);
+        let mut r = Runner::new(cfg, None);
         let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
         let reasons: Vec<String> = [1, 2, 3]
             .map(|key| r.run(&CaseTask { key, layer: 48 + key as u32, ..task }))

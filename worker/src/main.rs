@@ -20,6 +20,14 @@ pub struct Args {
     /// The sweep's base case configuration (TOML); each case sets its speed and gauge on it.
     #[arg(long)]
     config: std::path::PathBuf,
+    /// Each case's time limit, seconds (tuft generation included): a case still running then
+    /// stops and is sent back as failed.
+    #[arg(long)]
+    case_time_limit_s: Option<f64>,
+    /// The coordinator's pid: the worker is killed when its parent dies, and exits at once if its
+    /// parent is already another process.
+    #[arg(long)]
+    coordinator_pid: Option<u32>,
     /// Announce this protocol version instead of the real one (tests of the handshake).
     #[arg(long, hide = true)]
     fake_protocol_version: Option<u32>,

@@ -51,7 +51,20 @@ fn iox<E: Debug>(what: &'static str) -> impl FnOnce(E) -> anyhow::Error {
 pub fn run(args: &Args) -> anyhow::Result<End> {
     let span = tracing::info_span!("worker", id = args.worker);
     let _entered = span.enter();
+    // The kernel kills this process when its parent (the coordinator's thread that started it)
+    // dies, even in the middle of a case: an orphan must not hold the run's ports. A parent that
+    // died before this line is caught by the comparison after it.
+    rustix::process::set_parent_process_death_signal(Some(rustix::process::Signal::KILL))
+        .context("asking to be killed with the coordinator (PR_SET_PDEATHSIG)")?;
     let parent = std::os::unix::process::parent_id();
+    if args.coordinator_pid.is_some_and(|pid| pid != parent) {
+        tracing::warn!("the coordinator (our parent) is gone");
+        return Ok(End::CoordinatorGone);
+    }
+    let limit = match args.case_time_limit_s {
+        Some(s) => Some(Duration::try_from_secs_f64(s).context("--case-time-limit-s: expected seconds ≥ 0")?),
+        None => None,
+    };
     let base = CaseConfig::load(&args.config).with_context(|| format!("loading {}", args.config.display()))?;
     let run = RunId::new(&args.run)?;
     let config = run_config(&run)?;
@@ -68,7 +81,7 @@ pub fn run(args: &Args) -> anyhow::Result<End> {
 
     let version = args.fake_protocol_version.unwrap_or(PROTOCOL_VERSION);
     let pid = std::process::id();
-    let mut runner = Runner::new(base);
+    let mut runner = Runner::new(base, limit);
     let mut request = WorkerRequest::hello(version, args.worker, pid);
     tracing::debug!(pid, "started");
     loop {

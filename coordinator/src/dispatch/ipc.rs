@@ -53,7 +53,11 @@ pub fn run(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyho
     let node = create_node(&config, "coordinator")?;
     let cases = open_cases(&node, &run, &limits)?;
     let server = cases.server_builder().create().map_err(|e| {
-        anyhow::anyhow!("iceoryx2: creating the server of run {run}: {e:?} (is another coordinator running this run?)")
+        let e = format!("{e:?}");
+        // Only a second server means a second coordinator (the folder's lock should have caught it).
+        let hint =
+            if e.contains("ExceedsMaxSupportedServers") { " (is another coordinator running this run?)" } else { "" };
+        anyhow::anyhow!("iceoryx2: creating the server of run {run} for {} workers: {e}{hint}", opts.workers)
     })?;
     let requests = event_service(&node, &requests_event_name(&run), &limits, limits.max_clients, 2)?;
     let listener = requests.listener_builder().create().map_err(iox("creating the request listener"))?;
@@ -71,7 +75,8 @@ pub fn run(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyho
         max_respawns: 2 * opts.workers.max(1) + 2,
         max_losses: 3,
     };
-    let mut procs = Workers::new(opts.worker_exe.clone(), run.as_str(), &opts.config_path, &opts.worker_args);
+    let mut procs =
+        Workers::new(opts.worker_exe.clone(), run.as_str(), &opts.config_path, opts.case_limit, &opts.worker_args);
     let mut ports: BTreeMap<u32, WorkerPorts> = BTreeMap::new();
     let mut held: BTreeMap<u32, Held> = BTreeMap::new();
     let start = Instant::now();

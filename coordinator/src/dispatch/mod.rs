@@ -33,8 +33,11 @@ pub struct DispatchOptions {
     pub worker_exe: PathBuf,
     /// The sweep's base case configuration (TOML), given to every worker.
     pub config_path: PathBuf,
-    /// Per-assignment backstop: cases held longer are taken back and their worker killed
-    /// (default 30 min).
+    /// Each case's time limit, which its worker enforces: a case still running then stops and
+    /// comes back failed (default 30 min; `None`: no limit).
+    pub case_limit: Option<Duration>,
+    /// Per-assignment backstop: an assignment held longer is taken back and its worker killed
+    /// (default: the case limit plus the smaller of it and a minute, see [`lease_for`]).
     pub lease: Duration,
     /// Retries of a failed case (default 2).
     pub max_retries: u32,
@@ -47,22 +50,30 @@ pub struct DispatchOptions {
 }
 
 impl DispatchOptions {
-    /// Options with the defaults: batches of up to `MAX_BATCH` light cases, lease 30 min, 2
-    /// retries, 30 s stop grace, progress every 5 s.
+    /// Options with the defaults: batches of up to `MAX_BATCH` light cases, a case limit of 30
+    /// min and its lease, 2 retries, 30 s stop grace, progress every 5 s.
     pub fn new(run_id: String, workers: usize, worker_exe: PathBuf, config_path: PathBuf) -> Self {
+        let case_limit = Duration::from_secs(30 * 60);
         Self {
             run_id,
             workers,
             max_batch: shared::protocol::MAX_BATCH,
             worker_exe,
             config_path,
-            lease: Duration::from_secs(30 * 60),
+            case_limit: Some(case_limit),
+            lease: lease_for(case_limit),
             max_retries: 2,
             stop_grace: Duration::from_secs(30),
             progress_every: Duration::from_secs(5),
             worker_args: Vec::new(),
         }
     }
+}
+
+/// The backstop lease of a case limit: the limit, plus a grace of the smaller of the limit and a
+/// minute for the worker to stop the case and answer.
+pub fn lease_for(case_limit: Duration) -> Duration {
+    case_limit.saturating_add(case_limit.min(Duration::from_secs(60)))
 }
 
 /// Where finished cases and progress go.

@@ -1,5 +1,6 @@
 //! The worker processes: started each in its own process group (a terminal's Ctrl-C reaches
-//! only the coordinator, which then stops them in order), reaped on every tick (an unreaped
+//! only the coordinator, which then stops them in order), killed by the kernel when the thread
+//! that started them dies (the worker asks for it: `PR_SET_PDEATHSIG`), reaped on every tick (an unreaped
 //! zombie keeps its pid and its iceoryx2 node "alive"), killed by pid when asked, and all
 //! killed and reaped when this is dropped, so that none is ever left running.
 
@@ -19,10 +20,26 @@ pub struct Workers {
 }
 
 impl Workers {
-    /// Workers started as `exe --run RUN --config CONFIG <extra> --worker N`.
-    pub fn new(exe: PathBuf, run: &str, config: &std::path::Path, extra: &[OsString]) -> Self {
-        let mut args: Vec<OsString> =
-            vec!["--run".into(), run.into(), "--config".into(), config.as_os_str().to_owned()];
+    /// Workers started as `exe --run RUN --config CONFIG --coordinator-pid PID
+    /// [--case-time-limit-s S] <extra> --worker N`.
+    pub fn new(
+        exe: PathBuf,
+        run: &str,
+        config: &std::path::Path,
+        case_limit: Option<std::time::Duration>,
+        extra: &[OsString],
+    ) -> Self {
+        let mut args: Vec<OsString> = vec![
+            "--run".into(),
+            run.into(),
+            "--config".into(),
+            config.as_os_str().to_owned(),
+            "--coordinator-pid".into(),
+            std::process::id().to_string().into(),
+        ];
+        if let Some(limit) = case_limit {
+            args.extend(["--case-time-limit-s".into(), limit.as_secs_f64().to_string().into()]);
+        }
         args.extend(extra.iter().cloned());
         Self { exe, args, children: BTreeMap::new() }
     }
