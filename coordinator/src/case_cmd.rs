@@ -4,11 +4,35 @@
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use std::time::Duration;
+
+use shared::budget::Budget;
 use shared::config::CaseConfig;
-use shared::sim::{run_case, CaseResult};
+use shared::sim::{run_case_within, CaseResult};
 use shared::tuft::{self, Tuft};
 
-use crate::cli::BadInput;
+use crate::input::{bad, output_file};
+
+/// `tuftsweep case`'s raw arguments.
+#[derive(Debug)]
+pub struct CaseArgs {
+    /// The configuration file, or the defaults.
+    pub config: Option<PathBuf>,
+    /// `--speed`, rpm.
+    pub speed: Option<f64>,
+    /// `--gauge`, thou.
+    pub gauge: Option<f64>,
+    /// `--tuft`.
+    pub tuft: u32,
+    /// `--layer`.
+    pub layer: u32,
+    /// `--json`.
+    pub json: bool,
+    /// `--snapshot`.
+    pub snapshot: Option<PathBuf>,
+    /// `--time-limit`, seconds.
+    pub time_limit: Option<f64>,
+}
 
 /// A validated `tuftsweep case` request.
 #[derive(Debug)]
@@ -23,10 +47,15 @@ pub struct Plan {
     pub json: bool,
     /// Write an SVG strip here.
     pub snapshot: Option<PathBuf>,
+    /// The case's time limit, tuft generation included.
+    pub time_limit: Option<Duration>,
+    /// Where the configuration came from, for messages.
+    pub source: String,
 }
 
-fn bad(message: String) -> anyhow::Error {
-    anyhow::Error::new(BadInput).context(message)
+/// The name of a configuration for messages: its file, or "the default configuration".
+pub fn config_name(config: Option<&Path>) -> String {
+    config.map_or_else(|| "the default configuration".to_owned(), |p| p.display().to_string())
 }
 
 /// The configuration in `config`, or the default one; a file that cannot be used is bad input.
@@ -39,17 +68,10 @@ pub fn load_config(config: Option<&Path>) -> anyhow::Result<CaseConfig> {
 
 /// The configuration from `--config` (or the default) with `--speed` and `--gauge` applied,
 /// validated, and the tuft and layer checked against it.
-pub fn plan(
-    config: Option<&Path>,
-    speed: Option<f64>,
-    gauge: Option<f64>,
-    tuft: u32,
-    layer: u32,
-    json: bool,
-    snapshot: Option<PathBuf>,
-) -> anyhow::Result<Plan> {
-    let mut cfg = load_config(config)?;
-    let source = config.map_or_else(|| "the default configuration".to_owned(), |p| p.display().to_string());
+pub fn plan(a: CaseArgs) -> anyhow::Result<Plan> {
+    let CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit } = a;
+    let mut cfg = load_config(config.as_deref())?;
+    let source = config_name(config.as_deref());
     if let Some(s) = speed {
         cfg.machine.taker_in_speed_rpm = s;
     }
@@ -63,18 +85,35 @@ pub fn plan(
     if !(1..=cfg.machine.layers).contains(&layer) {
         return Err(bad(format!("--layer: expected 1..={} (machine.layers), found {layer}", cfg.machine.layers)));
     }
-    Ok(Plan { config: cfg, tuft, layer, json, snapshot })
+    if let Some(path) = &snapshot {
+        output_file(path, "--snapshot")?;
+    }
+    let time_limit = time_limit.map(Duration::from_secs_f64);
+    Ok(Plan { config: cfg, tuft, layer, json, snapshot, time_limit, source })
 }
 
-/// Generates tuft τ of a configuration.
-pub fn make_tuft(cfg: &CaseConfig, index: u32) -> anyhow::Result<Tuft> {
-    Ok(tuft::for_case(cfg, index)?)
+/// Generates tuft τ of a configuration (`source` names it); a tuft the configuration cannot make
+/// (its fibres do not fit their box, compaction cannot join them) is bad input.
+pub fn make_tuft(cfg: &CaseConfig, index: u32, source: &str) -> anyhow::Result<Tuft> {
+    make_tuft_within(cfg, index, source, Budget::UNLIMITED)
+}
+
+/// [`make_tuft`] within a time budget (running out of it is not bad input).
+fn make_tuft_within(cfg: &CaseConfig, index: u32, source: &str, budget: Budget) -> anyhow::Result<Tuft> {
+    tuft::for_case_within(cfg, index, budget).map_err(|e| {
+        if e.reason.is_input_fault() {
+            bad(format!("{source}: {e}"))
+        } else {
+            anyhow::Error::new(e)
+        }
+    })
 }
 
 /// Runs the plan.
 pub fn run(plan: &Plan) -> anyhow::Result<()> {
-    let tuft = make_tuft(&plan.config, plan.tuft)?;
-    let result = run_case(&plan.config, &tuft, plan.layer, plan.snapshot.is_some());
+    let budget = Budget::starting_now(plan.time_limit);
+    let tuft = make_tuft_within(&plan.config, plan.tuft, &plan.source, budget)?;
+    let result = run_case_within(&plan.config, &tuft, plan.layer, plan.snapshot.is_some(), budget)?;
     if let Some(path) = &plan.snapshot {
         crate::snapshot::write_case(path, &result, &plan.config, plan.tuft, plan.layer)?;
     }

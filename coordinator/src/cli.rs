@@ -5,10 +5,7 @@ use std::path::PathBuf;
 use clap::{Parser, Subcommand, ValueEnum};
 use shared::lcp::Method;
 
-/// Marks an error as the user's input being wrong (exit code 2).
-#[derive(Debug, thiserror::Error)]
-#[error("bad input")]
-pub struct BadInput;
+use crate::input;
 
 /// Distributed parameter sweeps of the taker-in tuft-carding simulation.
 #[derive(Parser, Debug)]
@@ -41,7 +38,7 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
         /// Worker processes [default: the number of cores].
-        #[arg(long)]
+        #[arg(long, value_parser = input::workers)]
         workers: Option<usize>,
         /// Only tufts 0..N (a quick look).
         #[arg(long)]
@@ -56,10 +53,11 @@ enum Command {
         #[arg(long)]
         measured: Option<PathBuf>,
         /// Retries of a failed case before it is recorded as failed.
-        #[arg(long, default_value_t = 2)]
+        #[arg(long, default_value_t = 2, value_parser = input::max_retries)]
         max_retries: u32,
-        /// A case held longer than this by a worker is taken back and its worker stopped, minutes.
-        #[arg(long, default_value_t = 30.0)]
+        /// Each case's time limit, minutes: a case still running then is stopped by its worker and
+        /// recorded as failed (and retried); a worker silent for longer is killed.
+        #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
         lease_minutes: f64,
     },
     /// Where a sweep stands, from its journal (running or stopped).
@@ -82,10 +80,10 @@ enum Command {
         #[arg(long, default_value_t = 50)]
         layers: u32,
         /// Every K-th of those layers only: K, 2K, … (CI takes every second, to fit its time).
-        #[arg(long, default_value_t = 1)]
+        #[arg(long, default_value_t = 1, value_parser = input::layer_step)]
         layer_step: u32,
         /// Threads.
-        #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
+        #[arg(long, default_value_t = default_threads(), value_parser = input::threads)]
         threads: usize,
         /// A configuration file (TOML); the defaults otherwise.
         #[arg(long)]
@@ -125,6 +123,10 @@ enum Command {
         /// Write the tuft at each tooth step to this SVG file.
         #[arg(long)]
         snapshot: Option<PathBuf>,
+        /// Stop the case (and fail, exit 1) once it has run this long, seconds, tuft generation
+        /// included.
+        #[arg(long, value_parser = input::time_limit_s)]
+        time_limit: Option<f64>,
     },
 }
 
@@ -134,13 +136,13 @@ enum BenchCommand {
     /// each rung of a ladder of cheaper ones; time and error of W per rung, in --out.
     WorkPrecision {
         /// Carded cases in the sample (spread evenly over the paper's 9 points).
-        #[arg(long, default_value_t = 9)]
+        #[arg(long, default_value_t = 9, value_parser = input::bench_cases)]
         cases: usize,
         /// The output folder (work_precision.csv, cases.csv, report.md, work_precision.svg).
         #[arg(long, default_value = "work-precision")]
         out: PathBuf,
         /// Threads.
-        #[arg(long, default_value_t = std::thread::available_parallelism().map_or(1, |n| n.get()))]
+        #[arg(long, default_value_t = default_threads(), value_parser = input::threads)]
         threads: usize,
         /// A base configuration (TOML); the defaults otherwise.
         #[arg(long)]
@@ -167,11 +169,14 @@ enum LcpCommand {
         #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
         method: MethodArg,
         /// Natural-map error tolerance.
-        #[arg(long, default_value_t = 1e-5)]
+        #[arg(long, default_value_t = 1e-5, value_parser = input::lcp_tol)]
         tol: f64,
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Give up after this many seconds (the solve is then reported not converged).
+        #[arg(long, value_parser = input::time_limit_s)]
+        time_limit: Option<f64>,
     },
     /// Solve every `.dat` problem of a folder and compare with its `reference_solutions.json`.
     /// Exits 1 if a feasible problem is not solved to the tolerance or an infeasible one is not
@@ -180,7 +185,7 @@ enum LcpCommand {
         /// The folder (e.g. ../shared/lcp-problems/siconos).
         dir: PathBuf,
         /// Natural-map error tolerance.
-        #[arg(long, default_value_t = 1e-8)]
+        #[arg(long, default_value_t = 1e-8, value_parser = input::lcp_tol)]
         tol: f64,
         /// The method.
         #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
@@ -189,22 +194,22 @@ enum LcpCommand {
     /// Benchmark auto, FB Newton, PGS and Lemke on seeded synthetic friction LCPs.
     Bench {
         /// Number of problems.
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = 200, value_parser = input::lcp_count)]
         count: usize,
         /// Smallest size, unknowns.
-        #[arg(long, default_value_t = 30)]
+        #[arg(long, default_value_t = 30, value_parser = input::lcp_size)]
         min_n: usize,
         /// Largest size, unknowns.
-        #[arg(long, default_value_t = 3000)]
+        #[arg(long, default_value_t = 3000, value_parser = input::lcp_size)]
         max_n: usize,
         /// Seed of the set.
         #[arg(long, default_value_t = 2026)]
         seed: u64,
         /// Per method and problem, give up after this many seconds.
-        #[arg(long, default_value_t = 10.0)]
+        #[arg(long, default_value_t = 10.0, value_parser = input::lcp_time_limit_s)]
         time_limit: f64,
         /// Lemke is skipped above this size (its pivots cost O(n²) each).
-        #[arg(long, default_value_t = 1500)]
+        #[arg(long, default_value_t = 1500, value_parser = input::lemke_max_n)]
         lemke_max_n: usize,
         /// Write per-problem rows to this CSV file.
         #[arg(long)]
@@ -236,6 +241,11 @@ impl From<MethodArg> for Method {
     }
 }
 
+/// The number of cores, the default of `--threads`.
+fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get()).min(input::THREADS.max as usize)
+}
+
 /// Runs the command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
@@ -265,16 +275,17 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 cases: cases.as_deref(),
             })
         }
-        Command::Case { speed, gauge, tuft, layer, config, json, snapshot } => {
-            let plan = crate::case_cmd::plan(config.as_deref(), speed, gauge, tuft, layer, json, snapshot)?;
+        Command::Case { speed, gauge, tuft, layer, config, json, snapshot, time_limit } => {
+            let args = crate::case_cmd::CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit };
+            let plan = crate::case_cmd::plan(args)?;
             crate::case_cmd::run(&plan)
         }
         Command::Bench { command: BenchCommand::WorkPrecision { cases, out, threads, config, rungs, seed } } => {
             crate::bench_cmd::run(&crate::bench_cmd::Plan { cases, out, threads, config, rungs, seed })
         }
         Command::Lcp { command } => match command {
-            LcpCommand::Solve { problem, q, method, tol, json } => {
-                crate::lcp_cmd::solve(&problem, q.as_deref(), method.into(), tol, json)
+            LcpCommand::Solve { problem, q, method, tol, json, time_limit } => {
+                crate::lcp_cmd::solve(&problem, q.as_deref(), method.into(), tol, json, time_limit)
             }
             LcpCommand::Check { dir, tol, method } => crate::lcp_cmd::check(&dir, tol, method.into()),
             LcpCommand::Bench { count, min_n, max_n, seed, time_limit, lemke_max_n, csv } => {

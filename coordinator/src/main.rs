@@ -7,6 +7,7 @@ mod bench_cmd;
 mod case_cmd;
 mod cli;
 mod dispatch;
+mod input;
 mod lcp_cmd;
 mod parallel;
 mod report;
@@ -26,8 +27,8 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             // The chain, outermost first, without the BadInput marker itself.
-            let bad_input = e.chain().any(|c| c.is::<cli::BadInput>());
-            let parts: Vec<String> = e.chain().filter(|c| !c.is::<cli::BadInput>()).map(|c| c.to_string()).collect();
+            let bad_input = e.chain().any(|c| c.is::<input::BadInput>());
+            let parts: Vec<String> = e.chain().filter(|c| !c.is::<input::BadInput>()).map(|c| c.to_string()).collect();
             eprintln!("error: {}", parts.join(": "));
             std::process::ExitCode::from(if bad_input { 2 } else { 1 })
         }

@@ -12,8 +12,8 @@ use shared::config::CaseConfig;
 use shared::sim::{run_case, CaseResult};
 use shared::tuft::Tuft;
 
-use crate::case_cmd::{load_config, make_tuft};
-use crate::cli::BadInput;
+use crate::case_cmd::{config_name, load_config, make_tuft};
+use crate::input::BadInput;
 
 /// The four points the trends compare: (rpm, thou).
 pub const POINTS: [(f64, f64); 4] = [(500.0, 8.0), (900.0, 8.0), (700.0, 8.0), (700.0, 16.0)];
@@ -148,8 +148,12 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         return Err(anyhow::Error::new(BadInput)
             .context(format!("--layer-step must be 1..={layers} (the --layers value), found {layer_step}")));
     }
+    if let Some(path) = cases {
+        crate::input::output_file(path, "--cases")?;
+    }
     let start = std::time::Instant::now();
-    let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i)).collect::<anyhow::Result<_>>()?;
+    let source = config_name(config);
+    let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i, &source)).collect::<anyhow::Result<_>>()?;
     let list = layer_list(layers, layer_step);
     let results = run_cases(&cfg, &made, &list, threads);
     if let Some(path) = cases {

@@ -25,8 +25,8 @@ use shared::stats::quantile_sorted;
 use shared::sweep::SweepSpec;
 use shared::tuft::Tuft;
 
-use crate::case_cmd::{load_config, make_tuft};
-use crate::run_cmd::bad;
+use crate::case_cmd::{config_name, load_config, make_tuft};
+use crate::input::bad;
 use rungs::{Rung, DEFAULT, REFERENCE};
 
 /// What `bench work-precision` was asked.
@@ -287,6 +287,7 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let start = Instant::now();
     let base = load_config(plan.config.as_deref())?;
     let rungs = rungs::select(plan.rungs.as_deref()).map_err(bad)?;
+    crate::input::output_folder(&plan.out, "--out")?;
     if plan.cases == 0 {
         return Err(bad("--cases: expected at least 1, found 0".to_owned()));
     }
@@ -299,10 +300,9 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let mut tufts = BTreeMap::new();
     for s in &samples {
         if let std::collections::btree_map::Entry::Vacant(e) = tufts.entry(s.tuft) {
-            e.insert(make_tuft(&base, s.tuft)?);
+            e.insert(make_tuft(&base, s.tuft, &config_name(plan.config.as_deref()))?);
         }
     }
-    std::fs::create_dir_all(&plan.out).with_context(|| format!("creating {}", plan.out.display()))?;
     let runs = run_all(&rungs, &base, &samples, &tufts, plan.threads);
     let rows = rows(&rungs, &samples, &runs);
     output::write_all(&plan.out, &rows, &samples, &runs, &rungs, start.elapsed().as_secs_f64())?;

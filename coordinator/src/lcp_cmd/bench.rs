@@ -92,10 +92,13 @@ fn perturbed(lcp: &Lcp, seed: u64) -> Lcp {
 pub fn run(plan: &Plan) -> anyhow::Result<()> {
     super::positive("--time-limit", plan.time_limit)?;
     if plan.count == 0 || plan.min_n == 0 || plan.min_n > plan.max_n {
-        return Err(anyhow::Error::new(crate::cli::BadInput).context(format!(
+        return Err(anyhow::Error::new(crate::input::BadInput).context(format!(
             "--count, --min-n, --max-n: expected count ≥ 1 and 1 ≤ min-n ≤ max-n, found {}, {}, {}",
             plan.count, plan.min_n, plan.max_n
         )));
+    }
+    if let Some(path) = &plan.csv {
+        crate::input::output_file(path, "--csv")?;
     }
     let set = synthetic_set(plan.count, plan.min_n, plan.max_n, plan.seed);
     let mut rows = Vec::new();

@@ -10,7 +10,7 @@ use anyhow::{bail, Context};
 use shared::lcp::io::read_problem;
 use shared::lcp::{solve as solve_lcp, Method, SolveOptions, Status};
 
-use crate::cli::BadInput;
+use crate::input::BadInput;
 
 /// Options for `method` at tolerance `tol`.
 pub fn options(method: Method, tol: f64) -> SolveOptions {
@@ -27,10 +27,17 @@ pub fn positive(flag: &str, v: f64) -> anyhow::Result<()> {
 }
 
 /// `tuftsweep lcp solve`.
-pub fn solve(problem: &Path, q: Option<&Path>, method: Method, tol: f64, json: bool) -> anyhow::Result<()> {
+pub fn solve(
+    problem: &Path,
+    q: Option<&Path>,
+    method: Method,
+    tol: f64,
+    json: bool,
+    time_limit: Option<f64>,
+) -> anyhow::Result<()> {
     positive("--tol", tol)?;
     let lcp = read_problem(problem, q).map_err(|e| anyhow::Error::new(BadInput).context(e.to_string()))?;
-    let report = solve_lcp(&lcp, &options(method, tol));
+    let report = solve_lcp(&lcp, &SolveOptions { time_limit, ..options(method, tol) });
     let mut out = std::io::stdout().lock();
     if json {
         serde_json::to_writer(&mut out, &report)?;
@@ -70,7 +77,7 @@ fn status_name(s: Status) -> &'static str {
 pub fn check(dir: &Path, tol: f64, method: Method) -> anyhow::Result<()> {
     positive("--tol", tol)?;
     let refs_path = dir.join("reference_solutions.json");
-    let refs_text = std::fs::read_to_string(&refs_path)
+    let refs_text = shared::textfile::read(&refs_path, 16 << 20)
         .with_context(|| format!("{}: cannot read the reference solutions", refs_path.display()))
         .context(BadInput)?;
     let refs: BTreeMap<String, serde_json::Value> = serde_json::from_str(&refs_text)

@@ -90,10 +90,14 @@ fn malformed(file: &Path, e: &csv::Error) -> MeasuredError {
     MeasuredError::Malformed { file: file.to_path_buf(), line, message }
 }
 
+/// The largest measured file read, bytes (a few lines per parameter point).
+const MAX_FILE_BYTES: u64 = 16 << 20;
+
 /// Reads a measured file (see the module documentation).
 pub fn read_measured(path: &Path) -> Result<Vec<Measured>, MeasuredError> {
-    let file = std::fs::File::open(path).map_err(|source| MeasuredError::Io { file: path.to_path_buf(), source })?;
-    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(file);
+    let text = shared::textfile::read(path, MAX_FILE_BYTES)
+        .map_err(|source| MeasuredError::Io { file: path.to_path_buf(), source })?;
+    let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
     let header = rdr.headers().map_err(|e| malformed(path, &e))?.clone();
     let header_line = rdr.position().line().saturating_sub(1).max(1);
     let mut idx = [0usize; 3];

@@ -17,14 +17,10 @@ use std::time::Instant;
 use anyhow::Context;
 use shared::sweep::{CaseKey, CaseRecord, RunDir};
 
-use crate::cli::BadInput;
-use crate::dispatch::{dispatch, find_worker_exe, DispatchEnd, DispatchOptions};
+use crate::dispatch::{dispatch, find_worker_exe, lease_for, DispatchEnd, DispatchOptions};
+use crate::input::{bad, output_folder};
 pub use plan::{plan, RunArgs, RunPlan};
 pub use status::status;
-
-pub(crate) fn bad(message: String) -> anyhow::Error {
-    anyhow::Error::new(BadInput).context(message)
-}
 
 /// The file holding the sweep's base case configuration for the workers.
 const WORKER_CONFIG: &str = "case-config.toml";
@@ -38,7 +34,7 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     }
     let start = Instant::now();
     let out = &plan.out;
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    output_folder(out, "--out")?;
     let _lock = lock(out)?;
     let dir = RunDir::prepare(out, &plan.sweep, &plan.spec_text).map_err(|e| bad(e.to_string()))?;
     let worker_config = out.join(WORKER_CONFIG);
@@ -66,7 +62,8 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     } else {
         let mut opts = DispatchOptions::new(run_id(out)?, plan.workers, find_worker_exe()?, worker_config);
         opts.max_retries = plan.max_retries;
-        opts.lease = plan.lease;
+        opts.case_limit = Some(plan.case_limit);
+        opts.lease = lease_for(plan.case_limit);
         let mut s = sink::JournalSink::new(&plan.sweep, journal, plan.sweep.cases.len() - jobs.len());
         let end = dispatch(jobs, &opts, &mut s)?;
         finished.extend(s.into_records().into_iter().map(|r| (r.key, r)));

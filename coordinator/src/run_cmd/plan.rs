@@ -10,8 +10,8 @@ use shared::sweep::{
     CaseKey, CaseRecord, SweepPlan, SweepSpec, DEFAULT_SWEEP_NAME, DEFAULT_SWEEP_TOML, DRY_RUN_HEADER,
 };
 
-use super::bad;
 use crate::dispatch::Job;
+use crate::input::bad;
 use crate::report::{read_measured, Measured};
 
 /// `tuftsweep run`'s raw arguments.
@@ -33,7 +33,7 @@ pub struct RunArgs {
     pub measured: Option<PathBuf>,
     /// Retries of a failed case.
     pub max_retries: u32,
-    /// Per-case lease, minutes.
+    /// Each case's time limit, minutes.
     pub lease_minutes: f64,
 }
 
@@ -56,8 +56,8 @@ pub struct RunPlan {
     pub measured: Option<Vec<Measured>>,
     /// Retries of a failed case.
     pub max_retries: u32,
-    /// Per-case lease.
-    pub lease: Duration,
+    /// Each case's time limit.
+    pub case_limit: Duration,
 }
 
 /// Reads and checks everything the run needs; nothing is written.
@@ -70,14 +70,10 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
         None => (SweepSpec::default_sweep(), DEFAULT_SWEEP_TOML.to_owned(), DEFAULT_SWEEP_NAME.to_owned()),
     };
     let sweep = spec.plan(a.tufts, a.layers).map_err(|e| bad(e.to_string()))?;
-    let workers = match a.workers {
-        Some(0) => return Err(bad("--workers: expected at least 1, found 0".to_owned())),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
-    if !(a.lease_minutes.is_finite() && a.lease_minutes > 0.0) {
-        return Err(bad(format!("--lease-minutes: expected a positive number, found {}", a.lease_minutes)));
-    }
+    // clap has checked the flags' ranges; checked again for a plan made in code.
+    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    crate::input::WORKERS.check(workers as f64).map_err(|e| bad(e.to_string()))?;
+    crate::input::LEASE_MINUTES.check(a.lease_minutes).map_err(|e| bad(e.to_string()))?;
     let out = match (&a.out, a.dry_run) {
         (Some(o), _) => o.clone(),
         (None, true) => PathBuf::new(),
@@ -96,7 +92,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
         dry_run: a.dry_run,
         measured,
         max_retries: a.max_retries,
-        lease: Duration::from_secs_f64(60.0 * a.lease_minutes),
+        case_limit: Duration::from_secs_f64(60.0 * a.lease_minutes),
     })
 }
 
