@@ -238,9 +238,11 @@ fn trends_fail_loudly_without_carding_and_keep_every_case() {
     let layers: Vec<u64> =
         text.lines().map(|l| serde_json::from_str::<Value>(l).unwrap()["layer"].as_u64().unwrap()).collect();
     assert_eq!(layers, [3, 6].repeat(4));
-    for bad in ["0", "8"] {
+    // 0 is out of the flag's range (clap says so); 8 is past this run's --layers.
+    for (bad, says) in [("0", "expected an integer in 1 ..= 1000, found 0"), ("8", "--layer-step must be 1..=7")] {
         let out = tuftsweep(&["trends", "--tufts", "1", "--layers", "7", "--layer-step", bad]);
         assert_eq!(out.status.code(), Some(2), "--layer-step {bad}");
-        assert!(String::from_utf8_lossy(&out.stderr).contains("--layer-step must be 1..=7"), "--layer-step {bad}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("--layer-step") && err.contains(says), "--layer-step {bad}: {err}");
     }
 }

@@ -6,5 +6,7 @@
 mod bench_cli;
 mod case_cli;
 mod common;
+mod fuzz_cli;
+mod hostile_cli;
 mod lcp_cli;
 mod sweep_cli;

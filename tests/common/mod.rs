@@ -1,5 +1,7 @@
 //! Finding and running the binaries.
 
+pub mod procs;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
