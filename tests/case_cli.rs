@@ -21,28 +21,19 @@ fn f(v: &Value, path: &[&str]) -> f64 {
     x.as_f64().unwrap_or_else(|| panic!("{path:?} missing in {v}"))
 }
 
-/// The invariants on a carded case: joints hold to 1e-3 l, no overlap deeper than 10 %
-/// of d_f, friction inside its cone (to the solver tolerance), no NaN, gripped points with the
-/// feed and carded points with their tooth (to a few µm), every solve converged.
+/// The invariants on a carded case, as the program judges them (`broken` empty: joints,
+/// overlap, the friction cone, finite values, gripped points with the feed and carded points with
+/// their tooth), and every solve converged.
 fn assert_invariants(v: &Value) {
-    assert_invariants_within(v, 1e-2);
+    assert_invariants_but(v, &[]);
 }
 
-/// [`assert_invariants`] with a carded point allowed `card_mm` off its tooth.
-fn assert_invariants_within(v: &Value, card_mm: f64) {
-    assert_invariants_with_anchors(v, 5e-3, card_mm);
-}
-
-/// [`assert_invariants`] with a gripped point allowed `grip_mm` off the feed's path and a carded
-/// point `card_mm` off its tooth.
-fn assert_invariants_with_anchors(v: &Value, grip_mm: f64, card_mm: f64) {
+/// [`assert_invariants`], except that the invariants named in `allowed` may break.
+fn assert_invariants_but(v: &Value, allowed: &[&str]) {
     assert_eq!(v["carded"], true, "{v}");
-    assert!(f(v, &["invariants", "joint_separation"]) < 1e-3, "{v}");
-    assert!(f(v, &["invariants", "penetration"]) < 0.1, "{v}");
-    assert!(f(v, &["invariants", "cone_excess"]) < 1e-3, "{v}");
+    let broken = v["broken"].as_array().unwrap_or_else(|| panic!("no broken list: {v}"));
+    assert!(broken.iter().all(|b| allowed.iter().any(|a| b == a)), "broke {broken:?}: {v}");
     assert_eq!(v["invariants"]["non_finite"], false);
-    assert!(f(v, &["invariants", "grip_position_error"]) < grip_mm, "{v}");
-    assert!(f(v, &["invariants", "card_position_error"]) < card_mm, "{v}");
     assert_eq!(f(v, &["solver", "not_converged"]), 0.0, "{v}");
     assert!(f(v, &["solver", "worst_error"]) <= 1e-5 * (1.0 + 1e-9), "{v}");
     let w = f(v, &["w_percent"]);
@@ -117,7 +108,9 @@ fn an_anchor_error_is_closed_without_a_jerk() {
 fn a_grip_tugged_by_carded_neighbours_holds() {
     let (_dir, cfg) = config_file("tugged-grip", "[fidelity]\nmax_rotation_rad = 0.03\nmax_splits = 64\n");
     let v = case(&["--config", &cfg, "--speed", "600", "--gauge", "8", "--tuft", "6", "--layer", "46"]);
-    assert_invariants_with_anchors(&v, 8e-3, 0.02);
+    // The grip may break its 5 µm invariant, but not run away: 8 µm at most.
+    assert_invariants_but(&v, &["grip"]);
+    assert!(f(&v, &["invariants", "grip_position_error"]) < 8e-3, "{v}");
 }
 
 /// A case configuration file holding `text`, and its path. Its folder lives as long as the

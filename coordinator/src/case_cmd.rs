@@ -2,16 +2,14 @@
 //! snapshot of the tuft at each tooth step.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
-
+use std::path::PathBuf;
 use std::time::Duration;
 
 use shared::budget::Budget;
-use shared::config::CaseConfig;
+use shared::config::{CaseConfig, Point};
 use shared::sim::{run_case_within, CaseResult};
-use shared::tuft::{self, Tuft};
 
-use crate::input::{bad, output_file};
+use crate::input::{bad, config_name, load_config, make_tuft_within, output_file};
 
 /// `tuftsweep case`'s raw arguments.
 #[derive(Debug)]
@@ -53,32 +51,15 @@ pub struct Plan {
     pub source: String,
 }
 
-/// The name of a configuration for messages: its file, or "the default configuration".
-pub fn config_name(config: Option<&Path>) -> String {
-    config.map_or_else(|| "the default configuration".to_owned(), |p| p.display().to_string())
-}
-
-/// The configuration in `config`, or the default one; a file that cannot be used is bad input.
-pub fn load_config(config: Option<&Path>) -> anyhow::Result<CaseConfig> {
-    match config {
-        Some(p) => CaseConfig::load(p).map_err(|e| bad(e.to_string())),
-        None => Ok(CaseConfig::default()),
-    }
-}
-
 /// The configuration from `--config` (or the default) with `--speed` and `--gauge` applied,
 /// validated, and the tuft and layer checked against it.
 pub fn plan(a: CaseArgs) -> anyhow::Result<Plan> {
     let CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit } = a;
-    let mut cfg = load_config(config.as_deref())?;
+    let base = load_config(config.as_deref())?;
     let source = config_name(config.as_deref());
-    if let Some(s) = speed {
-        cfg.machine.taker_in_speed_rpm = s;
-    }
-    if let Some(g) = gauge {
-        cfg.machine.gauge_thou = g;
-    }
-    cfg.validate().map_err(|e| bad(format!("{source} with the command line's --speed/--gauge: {e}")))?;
+    let here = base.point();
+    let at = Point::new(speed.unwrap_or(here.speed_rpm), gauge.unwrap_or(here.gauge_thou));
+    let cfg = base.at(at).map_err(|e| bad(format!("{source} with the command line's --speed/--gauge: {e}")))?;
     if tuft >= cfg.tuft.tufts {
         return Err(bad(format!("--tuft: expected an index below tuft.tufts = {}, found {tuft}", cfg.tuft.tufts)));
     }
@@ -92,23 +73,6 @@ pub fn plan(a: CaseArgs) -> anyhow::Result<Plan> {
     Ok(Plan { config: cfg, tuft, layer, json, snapshot, time_limit, source })
 }
 
-/// Generates tuft τ of a configuration (`source` names it); a tuft the configuration cannot make
-/// (its fibres do not fit their box, compaction cannot join them) is bad input.
-pub fn make_tuft(cfg: &CaseConfig, index: u32, source: &str) -> anyhow::Result<Tuft> {
-    make_tuft_within(cfg, index, source, Budget::UNLIMITED)
-}
-
-/// [`make_tuft`] within a time budget (running out of it is not bad input).
-fn make_tuft_within(cfg: &CaseConfig, index: u32, source: &str, budget: Budget) -> anyhow::Result<Tuft> {
-    tuft::for_case_within(cfg, index, budget).map_err(|e| {
-        if e.reason.is_input_fault() {
-            bad(format!("{source}: {e}"))
-        } else {
-            anyhow::Error::new(e)
-        }
-    })
-}
-
 /// Runs the plan.
 pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let budget = Budget::starting_now(plan.time_limit);
@@ -117,16 +81,21 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     if let Some(path) = &plan.snapshot {
         crate::snapshot::write_case(path, &result, &plan.config, plan.tuft, plan.layer)?;
     }
+    let broken = result.invariants.broken(plan.config.machine.tip_radius_mm);
     let mut out = std::io::stdout().lock();
     if plan.json {
         let mut value = serde_json::to_value(&result)?;
         if let Some(o) = value.as_object_mut() {
             o.remove("frames");
+            // The invariants it broke, judged as a sweep judges them (with the point's tip radius).
+            o.insert("broken".to_owned(), serde_json::to_value(broken.names())?);
         }
         serde_json::to_writer(&mut out, &value)?;
         writeln!(out)?;
     } else {
         print_text(&mut out, &result)?;
+        let what = result.invariants.describe(broken);
+        writeln!(out, "broken           {}", if what.is_empty() { "none" } else { &what })?;
     }
     if result.invariants.non_finite {
         anyhow::bail!("the case produced non-finite values (see the invariants above)");

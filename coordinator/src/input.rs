@@ -1,10 +1,13 @@
 //! What the user gives the program, checked: the bad-input marker (exit code 2), the ranges of the
 //! command line's numbers (parsed by clap with these, so a bad value is refused before anything
-//! runs), and the output paths, made or checked before anything is written.
+//! runs), the configuration file and the tufts it makes, and the output paths, made or checked
+//! before anything is written.
 
 use std::path::Path;
 
-use shared::config::Range;
+use shared::budget::Budget;
+use shared::config::{CaseConfig, Range};
+use shared::tuft::{self, Tuft};
 
 /// Marks an error as the user's input being wrong (exit code 2).
 #[derive(Debug, thiserror::Error)]
@@ -124,6 +127,36 @@ pub fn lcp_time_limit_s(s: &str) -> Result<f64, String> {
 /// `lcp bench --lemke-max-n`.
 pub fn lemke_max_n(s: &str) -> Result<usize, String> {
     integer(s, &LEMKE_MAX_N)
+}
+
+/// The name of a configuration for messages: its file, or "the default configuration".
+pub fn config_name(config: Option<&Path>) -> String {
+    config.map_or_else(|| "the default configuration".to_owned(), |p| p.display().to_string())
+}
+
+/// The configuration in `config`, or the default one; a file that cannot be used is bad input.
+pub fn load_config(config: Option<&Path>) -> anyhow::Result<CaseConfig> {
+    match config {
+        Some(p) => CaseConfig::load(p).map_err(|e| bad(e.to_string())),
+        None => Ok(CaseConfig::default()),
+    }
+}
+
+/// Generates tuft τ of a configuration (`source` names it); a tuft the configuration cannot make
+/// (its fibres do not fit their box, compaction cannot join them) is bad input.
+pub fn make_tuft(cfg: &CaseConfig, index: u32, source: &str) -> anyhow::Result<Tuft> {
+    make_tuft_within(cfg, index, source, Budget::UNLIMITED)
+}
+
+/// [`make_tuft`] within a time budget (running out of it is not bad input).
+pub fn make_tuft_within(cfg: &CaseConfig, index: u32, source: &str, budget: Budget) -> anyhow::Result<Tuft> {
+    tuft::for_case_within(cfg, index, budget).map_err(|e| {
+        if e.reason.is_input_fault() {
+            bad(format!("{source}: {e}"))
+        } else {
+            anyhow::Error::new(e)
+        }
+    })
 }
 
 /// Makes `dir` (and its parents) to write results in: any reason it cannot be (a file there or

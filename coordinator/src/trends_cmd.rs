@@ -8,23 +8,23 @@
 use std::io::Write;
 use std::path::Path;
 
-use shared::config::CaseConfig;
+use shared::config::{CaseConfig, Point};
 use shared::sim::{run_case, CaseResult};
 use shared::tuft::Tuft;
 
-use crate::case_cmd::{config_name, load_config, make_tuft};
-use crate::input::BadInput;
+use crate::input::{bad, BadInput};
+use crate::input::{config_name, load_config, make_tuft};
 
-/// The four points the trends compare: (rpm, thou).
-pub const POINTS: [(f64, f64); 4] = [(500.0, 8.0), (900.0, 8.0), (700.0, 8.0), (700.0, 16.0)];
+/// The four points the trends compare.
+pub const POINTS: [Point; 4] =
+    [Point::new(500.0, 8.0), Point::new(900.0, 8.0), Point::new(700.0, 8.0), Point::new(700.0, 16.0)];
 
 /// One point's outcome.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PointMean {
-    /// Taker-in speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
+    /// The point.
+    #[serde(flatten)]
+    pub at: Point,
     /// Cases.
     pub cases: usize,
     /// Cases that needed dynamics.
@@ -61,16 +61,19 @@ fn describe_layers(layers: &[u32]) -> String {
 }
 
 /// Runs every (point, tuft, layer) case on `threads` threads; results in point, tuft, layer order.
-pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: &[u32], threads: usize) -> Vec<Case> {
+/// A point whose configuration is out of range is bad input.
+pub fn run_cases(base: &CaseConfig, tufts: &[Tuft], layers: &[u32], threads: usize) -> anyhow::Result<Vec<Case>> {
+    let configs: Vec<CaseConfig> = POINTS
+        .iter()
+        .map(|&at| base.at(at).map_err(|e| bad(format!("at {} rpm, {} thou: {e}", at.speed_rpm, at.gauge_thou))))
+        .collect::<anyhow::Result<_>>()?;
     let jobs: Vec<(usize, usize, u32)> = (0..POINTS.len())
         .flat_map(|p| (0..tufts.len()).flat_map(move |t| layers.iter().map(move |&k| (p, t, k))))
         .collect();
-    crate::parallel::map(jobs.len(), threads, |i| {
+    Ok(crate::parallel::map(jobs.len(), threads, |i| {
         let (p, t, k) = jobs[i];
-        let mut cfg = base.clone();
-        (cfg.machine.taker_in_speed_rpm, cfg.machine.gauge_thou) = POINTS[p];
-        (p, t, k, run_case(&cfg, &tufts[t], k, false))
-    })
+        (p, t, k, run_case(&configs[p], &tufts[t], k, false))
+    }))
 }
 
 fn summarise(results: &[Case]) -> Vec<PointMean> {
@@ -82,8 +85,7 @@ fn summarise(results: &[Case]) -> Vec<PointMean> {
             let var = rs.iter().map(|r| (r.w_percent - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
             let carded: Vec<&&CaseResult> = rs.iter().filter(|r| r.carded).collect();
             PointMean {
-                speed_rpm: POINTS[p].0,
-                gauge_thou: POINTS[p].1,
+                at: POINTS[p],
                 cases: rs.len(),
                 carded_cases: carded.len(),
                 mean_w: mean,
@@ -105,8 +107,8 @@ fn write_cases(path: &Path, results: &[Case]) -> anyhow::Result<()> {
         let mut v = serde_json::to_value(r)?;
         if let Some(o) = v.as_object_mut() {
             o.remove("frames");
-            o.insert("speed_rpm".into(), POINTS[*p].0.into());
-            o.insert("gauge_thou".into(), POINTS[*p].1.into());
+            o.insert("speed_rpm".into(), POINTS[*p].speed_rpm.into());
+            o.insert("gauge_thou".into(), POINTS[*p].gauge_thou.into());
             o.insert("tuft".into(), (*t).into());
             o.insert("layer".into(), (*k).into());
         }
@@ -155,7 +157,7 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let source = config_name(config);
     let made: Vec<Tuft> = (0..tufts).map(|i| make_tuft(&cfg, i, &source)).collect::<anyhow::Result<_>>()?;
     let list = layer_list(layers, layer_step);
-    let results = run_cases(&cfg, &made, &list, threads);
+    let results = run_cases(&cfg, &made, &list, threads)?;
     if let Some(path) = cases {
         write_cases(path, &results)?;
     }
@@ -172,8 +174,8 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
             writeln!(
                 out,
                 "{:>9} {:>10} {:>5} {:>6} {:>7.2} {:>6.2} {:>9.3} {:>8.3} {:>9}",
-                m.speed_rpm,
-                m.gauge_thou,
+                m.at.speed_rpm,
+                m.at.gauge_thou,
                 m.cases,
                 m.carded_cases,
                 m.mean_w,
@@ -196,11 +198,13 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let broken: Vec<String> = results
         .iter()
         .filter_map(|(p, t, k, r)| {
-            let mut v = r.invariants.violations(cfg.machine.tip_radius_mm);
+            let i = &r.invariants;
+            let mut v: Vec<String> =
+                Some(i.describe(i.broken(cfg.machine.tip_radius_mm))).filter(|d| !d.is_empty()).into_iter().collect();
             if r.solver.not_converged > 0 {
                 v.push(format!("{} solves not converged", r.solver.not_converged));
             }
-            let (rpm, thou) = POINTS[*p];
+            let Point { speed_rpm: rpm, gauge_thou: thou } = POINTS[*p];
             (!v.is_empty()).then(|| format!("{rpm} rpm, {thou} thou, tuft {t}, layer {k}: {}", v.join(", ")))
         })
         .collect();

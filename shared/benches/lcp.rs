@@ -6,8 +6,9 @@
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use shared::lcp::fb_newton::{FbNewton, NewtonParams};
-use shared::lcp::generator::{friction_lcp, FrictionParams};
+use shared::lcp::policy::Warmup;
 use shared::lcp::{solve, Factorisation, Method, SolveOptions};
+use shared::sim::synthetic::{friction_lcp, FrictionParams};
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("friction_1800");
@@ -22,7 +23,7 @@ fn bench(c: &mut Criterion) {
         };
         let lcp = friction_lcp(&p).lcp;
         for (method, name) in [(Method::Auto, "auto"), (Method::FbNewton, "fb-newton"), (Method::Pgs, "pgs")] {
-            let opts = SolveOptions { method, tol: 1e-5, ..SolveOptions::default() };
+            let opts = SolveOptions { method, tol: 1e-5, warmup: Warmup::GENERAL, ..SolveOptions::default() };
             let r = solve(&lcp, &opts);
             eprintln!(
                 "{label}/{name}: n = {}, {:?}, error {:.2e}, {} iterations",

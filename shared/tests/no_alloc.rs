@@ -2,8 +2,8 @@
 //! with a counting global allocator, after a first solve has sized every buffer.
 
 use shared::lcp::fb_newton::{FbNewton, NewtonParams};
-use shared::lcp::generator::{friction_lcp, FrictionParams};
 use shared::lcp::{Factorisation, Lcp};
+use shared::sim::synthetic::{friction_lcp, FrictionParams};
 
 // The counting global allocator the library's unit tests use, compiled into this test too.
 #[path = "../src/alloc_count.rs"]

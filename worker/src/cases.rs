@@ -1,18 +1,18 @@
 //! Running one case: the task's point set on the base configuration, the tuft generated (and
 //! cached by index, a failure too: generation does not depend on speed or gauge, so a tuft that
 //! cannot be made fails every case of it with the same reason at no further cost), `run_case` inside
-//! `catch_unwind`. A panic, an error or non-finite values make a failed outcome; solver
-//! non-convergence does not (it is in the outcome's fields).
+//! `catch_unwind`. A panic, an error, non-finite values or the time limit make a failed summary;
+//! solver non-convergence does not (it is in the summary's fields).
 
 use std::collections::HashMap;
 use std::panic::{catch_unwind, AssertUnwindSafe};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use anyhow::Context;
 use shared::budget::Budget;
 use shared::config::CaseConfig;
-use shared::protocol::{CaseOutcome, CaseTask};
-use shared::sim::run_case_within;
+use shared::protocol::CaseTask;
+use shared::sim::{run_case_within, CaseSummary};
 use shared::tuft::{self, Tuft};
 
 /// The worker's state between cases: the base configuration and the tufts made so far, or why
@@ -33,24 +33,21 @@ impl Runner {
     }
 
     /// Runs `task`; never panics.
-    pub fn run(&mut self, task: &CaseTask) -> CaseOutcome {
-        let start = Instant::now();
+    pub fn run(&mut self, task: &CaseTask) -> CaseSummary {
         let budget = Budget::starting_now(self.limit);
         let result = catch_unwind(AssertUnwindSafe(|| self.try_run(task, budget)));
-        let seconds = start.elapsed().as_secs_f64();
         match result {
-            Ok(Ok(outcome)) => CaseOutcome { seconds, ..outcome },
-            Ok(Err(e)) => CaseOutcome::failed(task.key, &format!("{e:#}")),
-            Err(panic) => CaseOutcome::failed(task.key, &format!("panicked: {}", panic_message(&panic))),
+            Ok(Ok(summary)) => summary,
+            Ok(Err(e)) => CaseSummary::failed(task.key, &format!("{e:#}")),
+            Err(panic) => CaseSummary::failed(task.key, &format!("panicked: {}", panic_message(&panic))),
         }
     }
 
-    fn try_run(&mut self, task: &CaseTask, budget: Budget) -> anyhow::Result<CaseOutcome> {
-        let mut cfg = self.base.clone();
-        cfg.machine.taker_in_speed_rpm = task.speed_rpm;
-        cfg.machine.gauge_thou = task.gauge_thou;
-        cfg.validate()
-            .with_context(|| format!("the configuration at {} rpm, {} thou", task.speed_rpm, task.gauge_thou))?;
+    fn try_run(&mut self, task: &CaseTask, budget: Budget) -> anyhow::Result<CaseSummary> {
+        let cfg = self
+            .base
+            .at(task.at)
+            .with_context(|| format!("the configuration at {} rpm, {} thou", task.at.speed_rpm, task.at.gauge_thou))?;
         let generated = &mut self.generated;
         let tuft = self.tufts.entry(task.tuft).or_insert_with(|| {
             *generated += 1;
@@ -61,7 +58,7 @@ impl Runner {
         if result.invariants.non_finite || !result.w_percent.is_finite() {
             anyhow::bail!("the case produced non-finite values (W = {})", result.w_percent);
         }
-        Ok(CaseOutcome::from_result(task.key, &result, result.seconds, cfg.machine.tip_radius_mm))
+        Ok(CaseSummary::of(task.key, &result, cfg.machine.tip_radius_mm))
     }
 }
 
@@ -77,6 +74,8 @@ fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
 
 #[cfg(test)]
 mod tests {
+    use shared::config::Point;
+
     use super::*;
 
     #[test]
@@ -84,12 +83,12 @@ mod tests {
         let mut cfg = CaseConfig::default();
         cfg.tuft.fibres = cfg.tuft.fibres.min(40);
         let mut r = Runner::new(cfg, None);
-        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 1, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 1, attempt: 0, at: Point::new(700.0, 8.0) };
         let o = r.run(&task);
         assert!(!o.is_failed(), "{:?}", o.failure);
         assert_eq!(o.key, 1);
         assert!(o.w_percent.is_finite());
-        let bad = CaseTask { key: 2, speed_rpm: -5.0, ..task };
+        let bad = CaseTask { key: 2, at: Point::new(-5.0, 8.0), ..task };
         let o = r.run(&bad);
         assert!(o.is_failed());
         assert!(o.failure.as_str().contains("taker_in_speed_rpm"), "{}", o.failure.as_str());
@@ -101,7 +100,7 @@ mod tests {
         let mut cfg = CaseConfig::default();
         cfg.tuft.fibres = 40;
         let mut r = Runner::new(cfg, Some(Duration::ZERO));
-        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, at: Point::new(700.0, 8.0) };
         let o = r.run(&task);
         assert!(
             o.is_failed() && o.failure.as_str().contains("exceeded the time limit of 0 s"),
@@ -118,7 +117,7 @@ mod tests {
         cfg.tuft.fibres = 400;
         cfg.tuft.box_mm = [4.3, 0.05, 0.05];
         let mut r = Runner::new(cfg, None);
-        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let task = CaseTask { key: 1, point: 0, tuft: 0, layer: 50, attempt: 0, at: Point::new(700.0, 8.0) };
         let reasons: Vec<String> = [1, 2, 3]
             .map(|key| r.run(&CaseTask { key, layer: 48 + key as u32, ..task }))
             .iter()

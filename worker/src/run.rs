@@ -10,8 +10,8 @@ use shared::config::CaseConfig;
 use shared::protocol::iceoryx2::prelude::*;
 use shared::protocol::iceoryx2::waitset::WaitSetRunResult;
 use shared::protocol::{
-    create_node, open_cases_client, open_event, requests_event_name, run_config, worker_event_name, CaseOutcome, Ipc,
-    OutcomeBatch, ResponseKind, RunId, WorkerRequest, PROTOCOL_VERSION,
+    create_node, open_cases_client, open_event, requests_event_name, run_config, worker_event_name, Ipc, OutcomeBatch,
+    ResponseKind, RunId, WorkerRequest, PROTOCOL_VERSION,
 };
 
 use crate::cases::Runner;
@@ -122,7 +122,7 @@ pub fn run(args: &Args) -> anyhow::Result<End> {
         drop(pending);
         match response.kind() {
             Some(ResponseKind::Assign(tasks)) => {
-                let outcomes: Vec<CaseOutcome> = tasks
+                let outcomes: Vec<shared::sim::CaseSummary> = tasks
                     .as_slice()
                     .iter()
                     .map(|task| {

@@ -18,15 +18,14 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use anyhow::Context;
-use shared::config::CaseConfig;
+use shared::config::{CaseConfig, Point};
 use shared::rng::Rng;
 use shared::sim::{below_gauge, run_case};
 use shared::stats::quantile_sorted;
 use shared::sweep::SweepSpec;
 use shared::tuft::Tuft;
 
-use crate::case_cmd::{config_name, load_config, make_tuft};
-use crate::input::bad;
+use crate::input::{bad, config_name, load_config, make_tuft};
 use rungs::{Rung, DEFAULT, REFERENCE};
 
 /// What `bench work-precision` was asked.
@@ -46,13 +45,11 @@ pub struct Plan {
     pub seed: u64,
 }
 
-/// One sampled case: the point (speed, gauge), the tuft, the layer.
+/// One sampled case: the point, the tuft, the layer.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
-    /// Taker-in speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
+    /// The point (speed, gauge).
+    pub at: Point,
     /// Tuft index.
     pub tuft: u32,
     /// Layer.
@@ -113,36 +110,31 @@ pub struct Row {
     pub pareto: bool,
 }
 
-/// The paper's points (the embedded default sweep's), speed and gauge.
-fn paper_points() -> anyhow::Result<Vec<(f64, f64)>> {
+/// The paper's points (the embedded default sweep's).
+fn paper_points() -> anyhow::Result<Vec<Point>> {
     let plan = SweepSpec::default_sweep().plan(Some(1), Some(1)).context("planning the default sweep")?;
-    Ok(plan.points.iter().map(|p| (p.speed_rpm, p.gauge_thou)).collect())
-}
-
-/// The configuration of `base` at a point.
-fn at(base: &CaseConfig, speed_rpm: f64, gauge_thou: f64) -> CaseConfig {
-    let mut c = base.clone();
-    (c.machine.taker_in_speed_rpm, c.machine.gauge_thou) = (speed_rpm, gauge_thou);
-    c
+    Ok(plan.points.iter().map(|p| p.at).collect())
 }
 
 /// `n` carded cases, spread evenly over the points (case i at point i mod points), each a seeded
 /// draw of a tuft and a layer above the gauge, distinct while the point has cases left (a draw
 /// that keeps meeting taken cases is kept after 64 tries). A point with no layer above the gauge
 /// gives none.
-pub fn sample(base: &CaseConfig, points: &[(f64, f64)], n: usize, seed: u64) -> Vec<Sample> {
+pub fn sample(base: &CaseConfig, points: &[Point], n: usize, seed: u64) -> anyhow::Result<Vec<Sample>> {
     let mut rng = Rng::new(seed);
     let mut seen = BTreeSet::new();
     let mut out = Vec::with_capacity(n);
     for i in 0..n {
-        let (speed_rpm, gauge_thou) = points[i % points.len()];
-        let cfg = at(base, speed_rpm, gauge_thou);
+        let at = points[i % points.len()];
+        let cfg = base
+            .at(at)
+            .map_err(|e| bad(format!("the configuration at {} rpm, {} thou: {e}", at.speed_rpm, at.gauge_thou)))?;
         let layers: Vec<u32> = (1..=cfg.machine.layers).filter(|&k| !below_gauge(&cfg, k)).collect();
         if layers.is_empty() || cfg.tuft.tufts == 0 {
             continue;
         }
         let choices = layers.len() * cfg.tuft.tufts as usize;
-        let mut draw = Sample { speed_rpm, gauge_thou, tuft: 0, layer: 0 };
+        let mut draw = Sample { at, tuft: 0, layer: 0 };
         for _ in 0..64 {
             draw.tuft = rng.below(cfg.tuft.tufts as usize) as u32;
             draw.layer = layers[rng.below(layers.len())];
@@ -153,14 +145,30 @@ pub fn sample(base: &CaseConfig, points: &[(f64, f64)], n: usize, seed: u64) -> 
         }
         out.push(draw);
     }
-    out
+    Ok(out)
+}
+
+/// Each rung's configuration at each sampled case's point, validated: `[rung][sample]`. A rung
+/// that takes the base configuration out of a range is bad input, named.
+fn rung_configs(rungs: &[Rung], base: &CaseConfig, samples: &[Sample]) -> anyhow::Result<Vec<Vec<CaseConfig>>> {
+    rungs
+        .iter()
+        .map(|rung| {
+            let mut cfg = base.clone();
+            (rung.apply)(&mut cfg);
+            samples
+                .iter()
+                .map(|s| cfg.at(s.at).map_err(|e| bad(format!("the rung {} ({}): {e}", rung.name, rung.change))))
+                .collect()
+        })
+        .collect()
 }
 
 /// Runs every (rung, case) on `threads` threads, the reference's first (the longest); results
 /// per rung, in sample order.
 fn run_all(
     rungs: &[Rung],
-    base: &CaseConfig,
+    configs: &[Vec<CaseConfig>],
     samples: &[Sample],
     tufts: &BTreeMap<u32, Tuft>,
     threads: usize,
@@ -170,9 +178,7 @@ fn run_all(
     let runs = crate::parallel::map(jobs.len(), threads, |i| {
         let (r, s) = jobs[i];
         let c = samples[s];
-        let mut cfg = at(base, c.speed_rpm, c.gauge_thou);
-        (rungs[r].apply)(&mut cfg);
-        let result = run_case(&cfg, &tufts[&c.tuft], c.layer, false);
+        let result = run_case(&configs[r][s], &tufts[&c.tuft], c.layer, false);
         let run = Run {
             w: result.w_percent,
             seconds: result.seconds,
@@ -185,8 +191,8 @@ fn run_all(
             done = n,
             of = jobs.len(),
             rung = rungs[r].name,
-            speed = c.speed_rpm,
-            gauge = c.gauge_thou,
+            speed = c.at.speed_rpm,
+            gauge = c.at.gauge_thou,
             tuft = c.tuft,
             layer = c.layer,
             w = run.w,
@@ -232,9 +238,9 @@ pub fn rows(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> Vec<Row> {
             let paired = Paired::of(rs, reference);
             let diffs = &paired.diffs;
             // Per point: the mean of the per-case differences and its standard error.
-            let mut by_point: Vec<((f64, f64), Vec<f64>)> = Vec::new();
+            let mut by_point: Vec<(Point, Vec<f64>)> = Vec::new();
             for (s, d) in samples.iter().zip(diffs) {
-                let p = (s.speed_rpm, s.gauge_thou);
+                let p = s.at;
                 match by_point.iter_mut().find(|(q, _)| *q == p) {
                     Some((_, v)) => v.push(*d),
                     None => by_point.push((p, vec![*d])),
@@ -293,7 +299,7 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     }
     debug_assert_eq!(rungs[0].name, REFERENCE);
     let points = paper_points()?;
-    let samples = sample(&base, &points, plan.cases, plan.seed);
+    let samples = sample(&base, &points, plan.cases, plan.seed)?;
     if samples.is_empty() {
         return Err(bad("the configuration has no layer above the gauge at any of the paper's points".to_owned()));
     }
@@ -303,7 +309,8 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
             e.insert(make_tuft(&base, s.tuft, &config_name(plan.config.as_deref()))?);
         }
     }
-    let runs = run_all(&rungs, &base, &samples, &tufts, plan.threads);
+    let configs = rung_configs(&rungs, &base, &samples)?;
+    let runs = run_all(&rungs, &configs, &samples, &tufts, plan.threads);
     let rows = rows(&rungs, &samples, &runs);
     output::write_all(&plan.out, &rows, &samples, &runs, &rungs, start.elapsed().as_secs_f64())?;
     let mut stdout = std::io::stdout().lock();
@@ -321,16 +328,16 @@ mod tests {
         let base = CaseConfig::default();
         let points = paper_points().expect("the default sweep plans");
         assert_eq!(points.len(), 9);
-        let a = sample(&base, &points, 36, 1);
-        assert_eq!(a, sample(&base, &points, 36, 1), "same seed, same sample");
-        assert_ne!(a, sample(&base, &points, 36, 2));
+        let a = sample(&base, &points, 36, 1).unwrap();
+        assert_eq!(a, sample(&base, &points, 36, 1).unwrap(), "same seed, same sample");
+        assert_ne!(a, sample(&base, &points, 36, 2).unwrap());
         assert_eq!(a.len(), 36);
         for (i, s) in a.iter().enumerate() {
-            assert_eq!((s.speed_rpm, s.gauge_thou), points[i % 9]);
-            assert!(!below_gauge(&at(&base, s.speed_rpm, s.gauge_thou), s.layer), "{s:?} is below the gauge");
+            assert_eq!(s.at, points[i % 9]);
+            assert!(!below_gauge(&base.at(s.at).unwrap(), s.layer), "{s:?} is below the gauge");
         }
         let keys: BTreeSet<(u64, u64, u32, u32)> =
-            a.iter().map(|s| (s.speed_rpm.to_bits(), s.gauge_thou.to_bits(), s.tuft, s.layer)).collect();
+            a.iter().map(|s| (s.at.speed_rpm.to_bits(), s.at.gauge_thou.to_bits(), s.tuft, s.layer)).collect();
         assert_eq!(keys.len(), 36, "distinct");
     }
 }

@@ -62,8 +62,8 @@ fn cases_csv(rungs: &[Rung], samples: &[Sample], runs: &[Vec<Run>]) -> String {
                 s,
                 "{},{},{},{},{},{},{:.4},{:.3e},{},{}",
                 rung.name,
-                c.speed_rpm,
-                c.gauge_thou,
+                c.at.speed_rpm,
+                c.at.gauge_thou,
                 c.tuft,
                 c.layer,
                 r.w,
@@ -261,7 +261,7 @@ pub fn write_all(
     }
     md.push_str("\n## The sample\n\n| speed rpm | gauge thou | tuft | layer |\n|---|---|---|---|\n");
     for s in samples {
-        let _ = writeln!(md, "| {} | {} | {} | {} |", s.speed_rpm, s.gauge_thou, s.tuft, s.layer);
+        let _ = writeln!(md, "| {} | {} | {} | {} |", s.at.speed_rpm, s.at.gauge_thou, s.tuft, s.layer);
     }
     md.push_str("\n![work against precision](work_precision.svg)\n");
     write("report.md", &md)

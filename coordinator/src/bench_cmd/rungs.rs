@@ -43,7 +43,7 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 /// default, 0.00375, to the reference's 0.001875 (at 2× the steps) moved it by −0.4 ± 0.4 there
 /// (BENCHMARKS.md, "The default rotation limit: 0.00375").
 fn reference(c: &mut CaseConfig) {
-    c.solver.tolerance = REFERENCE_TOLERANCE;
+    c.solver.tol = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;
     c.fidelity.friction_directions = 8;
     c.fidelity.max_rotation_rad /= 2.0;
@@ -66,10 +66,10 @@ pub fn ladder() -> Vec<Rung> {
         Rung {
             name: CONTROL,
             change: "solver.tolerance x 0.9: a change no converged answer can feel (the chaos floor)",
-            apply: |c| c.solver.tolerance *= 0.9,
+            apply: |c| c.solver.tol *= 0.9,
         },
-        Rung { name: "tolerance-1e-4", change: "solver.tolerance 1e-4", apply: |c| c.solver.tolerance = 1e-4 },
-        Rung { name: "tolerance-1e-6", change: "solver.tolerance 1e-6", apply: |c| c.solver.tolerance = 1e-6 },
+        Rung { name: "tolerance-1e-4", change: "solver.tolerance 1e-4", apply: |c| c.solver.tol = 1e-4 },
+        Rung { name: "tolerance-1e-6", change: "solver.tolerance 1e-6", apply: |c| c.solver.tol = 1e-6 },
         Rung { name: "substeps-half", change: "fidelity.substeps / 2", apply: |c| c.fidelity.substeps /= 2 },
         Rung { name: "substeps-double", change: "fidelity.substeps x 2", apply: |c| c.fidelity.substeps *= 2 },
         Rung {

@@ -12,7 +12,8 @@ use std::time::Duration;
 
 use anyhow::Context;
 pub use sched::Job;
-pub use shared::protocol::{CaseOutcome, CaseTask};
+pub use shared::protocol::CaseTask;
+use shared::sim::CaseSummary;
 
 mod ipc;
 pub mod sched;
@@ -80,7 +81,7 @@ pub fn lease_for(case_limit: Duration) -> Duration {
 pub trait Sink {
     /// Called once per finished case; an error stops the sweep. What it records needs to be
     /// durable only once [`Sink::commit`] returns.
-    fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()>;
+    fn finished(&mut self, task: &CaseTask, outcome: &CaseSummary, worker: u32, attempts: u32) -> anyhow::Result<()>;
     /// Makes every case given to `finished` so far durable; called before any worker whose
     /// outcomes they are is answered. An error stops the sweep.
     fn commit(&mut self) -> anyhow::Result<()>;

@@ -22,7 +22,8 @@
 use std::collections::{BTreeMap, VecDeque};
 use std::time::{Duration, Instant};
 
-use shared::protocol::{CaseOutcome, CaseTask};
+use shared::protocol::CaseTask;
+use shared::sim::CaseSummary;
 
 /// A case to dispatch, and whether it is light (needs no dynamics: it may share an assignment).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,7 +47,7 @@ pub enum Event {
         /// Its id.
         worker: u32,
         /// What the cases gave, in the assignment's order.
-        outcomes: Vec<CaseOutcome>,
+        outcomes: Vec<CaseSummary>,
     },
     /// A worker's process exited or its node is gone.
     Gone {
@@ -79,7 +80,7 @@ pub enum Action {
         /// The case as last run.
         task: CaseTask,
         /// Its outcome.
-        outcome: Box<CaseOutcome>,
+        outcome: Box<CaseSummary>,
         /// The worker that ran it.
         worker: u32,
         /// Attempts made (`task.attempt + 1`).
@@ -401,7 +402,7 @@ impl Scheduler {
     }
 
     /// True if `outcomes` are those of the cases `worker` holds, in order.
-    fn answers_held(&self, worker: u32, outcomes: &[CaseOutcome]) -> bool {
+    fn answers_held(&self, worker: u32, outcomes: &[CaseSummary]) -> bool {
         let held = self.held.get(&worker).map_or(&[][..], Vec::as_slice);
         held.len() == outcomes.len() && held.iter().zip(outcomes).all(|(&c, o)| self.tasks[c].key == o.key)
     }
@@ -498,7 +499,7 @@ impl Scheduler {
         self.counts.failed += 1;
         out.push(Action::Persist {
             task,
-            outcome: Box::new(CaseOutcome::failed(task.key, &message)),
+            outcome: Box::new(CaseSummary::failed(task.key, &message)),
             worker,
             attempts: task.attempt + 1,
         });
@@ -511,7 +512,7 @@ impl Scheduler {
         }
     }
 
-    fn finish_case(&mut self, case: usize, worker: u32, outcome: CaseOutcome, out: &mut Vec<Action>) {
+    fn finish_case(&mut self, case: usize, worker: u32, outcome: CaseSummary, out: &mut Vec<Action>) {
         let task = self.tasks[case];
         debug_assert_eq!(self.cases[case], CaseState::Running, "a case is persisted once");
         if outcome.is_failed() && task.attempt < self.params.max_retries {

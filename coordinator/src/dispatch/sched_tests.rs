@@ -3,7 +3,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use super::*;
 
 fn task(key: u64) -> CaseTask {
-    CaseTask { key, point: 0, tuft: key as u32, layer: 1, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 }
+    CaseTask { key, point: 0, tuft: key as u32, layer: 1, attempt: 0, at: shared::config::Point::new(700.0, 8.0) }
 }
 
 /// `n` cases that need dynamics (each its own assignment).
@@ -24,18 +24,18 @@ fn params(workers: usize) -> SchedParams {
 }
 
 /// A done outcome, as a worker sends it.
-fn done(key: u64) -> CaseOutcome {
-    let o = CaseOutcome { key, w_percent: 50.0, status: 1, ..CaseOutcome::default() };
+fn done(key: u64) -> CaseSummary {
+    let o = CaseSummary::done(key, 50.0);
     assert!(!o.is_failed());
     o
 }
 
-fn failed(key: u64, message: &str) -> CaseOutcome {
-    CaseOutcome::failed(key, message)
+fn failed(key: u64, message: &str) -> CaseSummary {
+    CaseSummary::failed(key, message)
 }
 
 /// The outcome of one case as a worker sends it.
-fn one(worker: u32, outcome: CaseOutcome) -> Event {
+fn one(worker: u32, outcome: CaseSummary) -> Event {
     Event::Outcomes { worker, outcomes: vec![outcome] }
 }
 

@@ -40,7 +40,7 @@ fn below_gauge(base: u64, tufts: u32, light: bool) -> Vec<Job> {
     for tuft in 0..tufts {
         for layer in 1..=5 {
             let key = base + u64::from(tuft) * 10 + u64::from(layer);
-            let task = CaseTask { key, point: 0, tuft, layer, attempt: 0, speed_rpm: 700.0, gauge_thou: 8.0 };
+            let task = CaseTask { key, point: 0, tuft, layer, attempt: 0, at: shared::config::Point::new(700.0, 8.0) };
             v.push(Job { task, light });
         }
     }
@@ -57,7 +57,7 @@ fn options(tag: &str, workers: usize, config: PathBuf) -> DispatchOptions {
 /// Records every finished case; optionally does something on the n-th.
 #[derive(Default)]
 struct Record {
-    seen: BTreeMap<u64, (CaseOutcome, u32, u32)>,
+    seen: BTreeMap<u64, (CaseSummary, u32, u32)>,
     duplicates: Vec<u64>,
     workers: Vec<u32>,
     on_nth: Option<(usize, Box<dyn FnMut()>)>,
@@ -65,7 +65,7 @@ struct Record {
 }
 
 impl Sink for Record {
-    fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()> {
+    fn finished(&mut self, task: &CaseTask, outcome: &CaseSummary, worker: u32, attempts: u32) -> anyhow::Result<()> {
         if self.seen.insert(task.key, (*outcome, worker, attempts)).is_some() {
             self.duplicates.push(task.key);
         }
@@ -95,7 +95,7 @@ fn assert_all_once(rec: &Record, jobs: &[Job]) {
     assert_eq!(got, want);
     for (key, (o, _, _)) in &rec.seen {
         assert!(!o.is_failed(), "case {key} failed: {}", o.failure.as_str());
-        assert_eq!(shared::protocol::reason_from_code(o.reason), Some(shared::sim::Reason::BelowGauge));
+        assert_eq!(o.reason(), Some(shared::sim::Reason::BelowGauge));
     }
 }
 
@@ -310,8 +310,7 @@ fn dispatch_overhead() {
                 tuft: i % 4,
                 layer: 1 + i % 5,
                 attempt: 0,
-                speed_rpm: 700.0,
-                gauge_thou: 8.0,
+                at: shared::config::Point::new(700.0, 8.0),
             },
             light: true,
         })

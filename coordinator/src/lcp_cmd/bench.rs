@@ -9,10 +9,11 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Context;
-use shared::lcp::generator::{friction_lcp, synthetic_set};
 use shared::lcp::policy::solve_warm;
+use shared::lcp::policy::Warmup;
 use shared::lcp::{Lcp, Method, SolveOptions, SolveReport, Status};
 use shared::rng::Rng;
+use shared::sim::synthetic::{friction_lcp, synthetic_set};
 
 /// What to run.
 pub struct Plan {
@@ -36,15 +37,15 @@ pub struct Plan {
 struct Variant {
     name: &'static str,
     method: Method,
-    /// `pgs_warmup` of `auto` (None: the default).
-    warmup: Option<usize>,
+    /// The warm-up of `auto` (None: the general one, [`Warmup::GENERAL`]).
+    warmup: Option<Warmup>,
     /// Run in the warm scenario too.
     warm: bool,
 }
 
 const VARIANTS: [Variant; 5] = [
     Variant { name: "auto", method: Method::Auto, warmup: None, warm: true },
-    Variant { name: "newton-first", method: Method::Auto, warmup: Some(0), warm: true },
+    Variant { name: "newton-first", method: Method::Auto, warmup: Some(Warmup::Off), warm: true },
     Variant { name: "fb-newton", method: Method::FbNewton, warmup: None, warm: true },
     Variant { name: "pgs", method: Method::Pgs, warmup: None, warm: true },
     Variant { name: "lemke", method: Method::Lemke, warmup: None, warm: false },
@@ -71,11 +72,8 @@ impl Row {
 }
 
 fn options(v: &Variant, tol: f64, limit: f64) -> SolveOptions {
-    let mut o = SolveOptions { method: v.method, tol, time_limit: Some(limit), ..SolveOptions::default() };
-    if let Some(w) = v.warmup {
-        o.pgs_warmup = w;
-    }
-    o
+    let o = SolveOptions { time_limit: Some(limit), ..super::options(v.method, tol) };
+    SolveOptions { warmup: v.warmup.unwrap_or(o.warmup), ..o }
 }
 
 /// q perturbed by 1 % (relative, seeded): the next sub-step's problem.
@@ -106,7 +104,7 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         let g = friction_lcp(p);
         let n = g.lcp.n();
         let dense = p.contacts_per_fibre > 4.0;
-        let reference = solve_warm(&g.lcp, &vec![0.0; n], &SolveOptions { tol: 1e-10, ..SolveOptions::default() });
+        let reference = solve_warm(&g.lcp, &vec![0.0; n], &super::options(Method::Auto, 1e-10));
         let next = perturbed(&g.lcp, p.seed ^ 0x5eed);
         for v in &VARIANTS {
             for tol in TOLS {
@@ -192,11 +190,11 @@ fn seconds(rows: &[&Row]) -> Vec<f64> {
 
 fn print_tables(plan: &Plan, rows: &[Row]) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
-    let d = SolveOptions::default();
+    let d = Warmup::GENERAL;
     writeln!(
         out,
         "{} seeded friction LCPs, {}–{} unknowns, seed {}, time limit {} s per solve; `auto` is the default policy (PGS warm-up {} sweeps), `newton-first` the same with no warm-up\n",
-        plan.count, plan.min_n, plan.max_n, plan.seed, plan.time_limit, d.pgs_warmup
+        plan.count, plan.min_n, plan.max_n, plan.seed, plan.time_limit, d.max_sweeps()
     )?;
     for warm in [false, true] {
         let scenario =

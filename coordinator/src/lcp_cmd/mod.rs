@@ -8,13 +8,15 @@ use std::path::Path;
 
 use anyhow::{bail, Context};
 use shared::lcp::io::read_problem;
+use shared::lcp::policy::Warmup;
 use shared::lcp::{solve as solve_lcp, Method, SolveOptions, Status};
 
 use crate::input::BadInput;
 
-/// Options for `method` at tolerance `tol`.
+/// Options for `method` at tolerance `tol`, with the warm-up for LCPs in general
+/// ([`Warmup::GENERAL`]).
 pub fn options(method: Method, tol: f64) -> SolveOptions {
-    SolveOptions { method, tol, ..SolveOptions::default() }
+    SolveOptions { method, tol, warmup: Warmup::GENERAL, ..SolveOptions::default() }
 }
 
 /// Checks that a command-line number is finite and positive (bad input otherwise).
@@ -77,7 +79,7 @@ fn status_name(s: Status) -> &'static str {
 pub fn check(dir: &Path, tol: f64, method: Method) -> anyhow::Result<()> {
     positive("--tol", tol)?;
     let refs_path = dir.join("reference_solutions.json");
-    let refs_text = shared::textfile::read(&refs_path, 16 << 20)
+    let refs_text = shared::files::read_text(&refs_path, 16 << 20)
         .with_context(|| format!("{}: cannot read the reference solutions", refs_path.display()))
         .context(BadInput)?;
     let refs: BTreeMap<String, serde_json::Value> = serde_json::from_str(&refs_text)

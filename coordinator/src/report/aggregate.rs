@@ -58,20 +58,21 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
         let Some(a) = acc.get_mut(case.point as usize) else {
             anyhow::bail!(
                 "case {} names point {}, but the sweep has {} points",
-                case.key,
+                case.key(),
                 case.point,
                 run.points.len()
             );
         };
         a.cases += 1;
-        if !case.is_done() {
+        let s = &case.summary;
+        if !s.is_done() {
             a.failed += 1;
             continue;
         }
-        a.carded += usize::from(case.carded);
-        a.broken += usize::from(case.is_broken());
-        a.w.push(case.w_percent);
-        a.layers.entry(case.layer).or_default().push(case.w_percent);
+        a.carded += usize::from(s.carded);
+        a.broken += usize::from(s.is_broken());
+        a.w.push(s.w_percent);
+        a.layers.entry(case.layer).or_default().push(s.w_percent);
     }
     Ok(run
         .points

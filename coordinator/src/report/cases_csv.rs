@@ -1,6 +1,8 @@
 //! `cases.csv`: one row per case, in case-key order.
 
-use super::{RunResults, STATUS_DONE};
+use shared::sim::Reason;
+
+use super::RunResults;
 
 /// The columns of `cases.csv`.
 pub(super) const HEADER: [&str; 24] = [
@@ -45,33 +47,33 @@ pub(super) fn render(run: &RunResults) -> anyhow::Result<Vec<u8>> {
     w.write_record(HEADER)?;
     for c in &run.cases {
         let Some(p) = run.points.get(c.point as usize) else {
-            anyhow::bail!("case {} names point {}, but the sweep has {} points", c.key, c.point, run.points.len());
+            anyhow::bail!("case {} names point {}, but the sweep has {} points", c.key(), c.point, run.points.len());
         };
-        let done = c.status == STATUS_DONE;
+        let (s, solver, inv) = (&c.summary, &c.summary.solver, &c.summary.invariants);
         w.write_record([
-            c.key.clone(),
-            num(p.speed_rpm),
-            num(p.gauge_thou),
+            c.key().to_string(),
+            num(p.at.speed_rpm),
+            num(p.at.gauge_thou),
             c.tuft.to_string(),
             c.layer.to_string(),
-            c.status.clone(),
-            if done { num(c.w_percent) } else { String::new() },
-            c.carded.to_string(),
-            c.reason.clone(),
-            c.solves.to_string(),
-            c.newton_iterations.to_string(),
-            c.pgs_sweeps.to_string(),
-            c.fallbacks.to_string(),
-            c.not_converged.to_string(),
-            num(c.worst_error),
-            num(c.penetration),
-            num(c.grip_error),
-            num(c.card_error),
-            c.broken.clone(),
-            num(c.seconds),
+            s.status().name().to_owned(),
+            if s.is_done() { num(s.w_percent) } else { String::new() },
+            s.carded.to_string(),
+            s.reason().map_or("", Reason::name).to_owned(),
+            solver.solves.to_string(),
+            solver.newton_iterations.to_string(),
+            solver.pgs_sweeps.to_string(),
+            solver.fallbacks.to_string(),
+            solver.not_converged.to_string(),
+            num(solver.worst_error),
+            num(inv.penetration),
+            num(inv.grip_position_error),
+            num(inv.card_position_error),
+            s.broken_text(),
+            num(s.seconds),
             c.worker.to_string(),
             c.attempts.to_string(),
-            c.failure.clone().unwrap_or_default(),
+            s.failure().unwrap_or_default().to_owned(),
             c.point.to_string(),
         ])?;
     }

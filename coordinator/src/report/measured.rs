@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 
 use shared::stats::{deviations, pearson, spearman, Deviations, Pearson};
 
-use super::{Measured, PointSummary};
+use super::{Measured, Point, PointSummary};
 
 /// Two speeds (rpm) or gauges (thou) closer than this are the same.
 pub const MATCH_TOL: f64 = 1e-9;
@@ -95,7 +95,7 @@ const MAX_FILE_BYTES: u64 = 16 << 20;
 
 /// Reads a measured file (see the module documentation).
 pub fn read_measured(path: &Path) -> Result<Vec<Measured>, MeasuredError> {
-    let text = shared::textfile::read(path, MAX_FILE_BYTES)
+    let text = shared::files::read_text(path, MAX_FILE_BYTES)
         .map_err(|source| MeasuredError::Io { file: path.to_path_buf(), source })?;
     let mut rdr = csv::ReaderBuilder::new().trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
     let header = rdr.headers().map_err(|e| malformed(path, &e))?.clone();
@@ -128,7 +128,7 @@ pub fn read_measured(path: &Path) -> Result<Vec<Measured>, MeasuredError> {
                 found: text.to_string(),
             })?;
         }
-        out.push(Measured { speed_rpm: v[0], gauge_thou: v[1], w_percent: v[2] });
+        out.push(Measured { at: Point::new(v[0], v[1]), w_percent: v[2] });
     }
     if out.is_empty() {
         return Err(MeasuredError::Empty { file: path.to_path_buf() });
@@ -165,7 +165,7 @@ impl Axis {
             v.dedup_by(|a, b| same(*a, *b));
             v.len()
         };
-        match (distinct(|p| p.point.speed_rpm), distinct(|p| p.point.gauge_thou)) {
+        match (distinct(|p| p.point.at.speed_rpm), distinct(|p| p.point.at.gauge_thou)) {
             (s, 1) if s > 1 => Axis::Speed,
             (1, g) if g > 1 => Axis::Gauge,
             _ => Axis::Mixed,
@@ -181,10 +181,8 @@ pub fn same(a: f64, b: f64) -> bool {
 /// One measured row matched with its simulated point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pair {
-    /// Speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
+    /// The point.
+    pub at: Point,
     /// Simulated mean W, %.
     pub simulated: f64,
     /// Measured W, %.
@@ -245,7 +243,10 @@ pub fn compare(points: &[PointSummary], measured: &[Measured]) -> Comparison {
     // For each measured row, its point (if any, with a W).
     let mut matched: Vec<(Measured, &PointSummary, f64)> = Vec::new();
     for &m in measured {
-        match points.iter().find(|p| same(p.point.speed_rpm, m.speed_rpm) && same(p.point.gauge_thou, m.gauge_thou)) {
+        let here = |p: &&PointSummary| {
+            same(p.point.at.speed_rpm, m.at.speed_rpm) && same(p.point.at.gauge_thou, m.at.gauge_thou)
+        };
+        match points.iter().find(here) {
             None => unmatched.push(Unmatched { measured: m, reason: "no simulated point at this speed and gauge" }),
             Some(p) => match p.w.mean {
                 None => {
@@ -269,14 +270,11 @@ pub fn compare(points: &[PointSummary], measured: &[Measured]) -> Comparison {
             let mut pairs: Vec<Pair> = matched
                 .iter()
                 .filter(|(_, p, _)| in_group(p, name))
-                .map(|&(m, p, w)| Pair {
-                    speed_rpm: p.point.speed_rpm,
-                    gauge_thou: p.point.gauge_thou,
-                    simulated: w,
-                    measured: m.w_percent,
-                })
+                .map(|&(m, p, w)| Pair { at: p.point.at, simulated: w, measured: m.w_percent })
                 .collect();
-            pairs.sort_by(|a, b| a.speed_rpm.total_cmp(&b.speed_rpm).then(a.gauge_thou.total_cmp(&b.gauge_thou)));
+            pairs.sort_by(|a, b| {
+                a.at.speed_rpm.total_cmp(&b.at.speed_rpm).then(a.at.gauge_thou.total_cmp(&b.at.gauge_thou))
+            });
             let sim: Vec<f64> = pairs.iter().map(|p| p.simulated).collect();
             let meas: Vec<f64> = pairs.iter().map(|p| p.measured).collect();
             SeriesComparison {

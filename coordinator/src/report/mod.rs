@@ -12,7 +12,6 @@
 //! a crash leaves either the old file or the new one.
 
 mod aggregate;
-mod atomic;
 mod cases_csv;
 mod measured;
 mod plots;
@@ -25,10 +24,17 @@ mod tests;
 use std::path::Path;
 
 use anyhow::Context;
+pub use shared::config::Point;
+pub use shared::sweep::CaseRecord;
 
 // The API `tuftsweep run` uses.
 pub use aggregate::{summarise, PointSummary};
 pub use measured::{compare, read_measured, Axis, Comparison};
+
+/// Writes one result file atomically (`shared::files::write_atomic`), naming it on failure.
+fn write(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    shared::files::write_atomic(path, bytes).with_context(|| format!("writing {}", path.display()))
+}
 
 /// Everything the results writers need from a finished (or stopped) sweep.
 #[derive(Clone, Debug, PartialEq)]
@@ -39,10 +45,10 @@ pub struct RunResults {
     pub config_toml: String,
     /// The configuration's hash, as stored in the run directory.
     pub config_hash: String,
-    /// The parameter points; [`CaseRow::point`] indexes this.
+    /// The parameter points; [`CaseRecord::point`] indexes this.
     pub points: Vec<PointInfo>,
-    /// The cases, in case-key order (the order of every reduction).
-    pub cases: Vec<CaseRow>,
+    /// The cases as the journal holds them, in case-key order (the order of every reduction).
+    pub cases: Vec<CaseRecord>,
     /// Measured W to compare against (`--measured`), if given.
     pub measured: Option<Vec<Measured>>,
     /// Wall time of the run, s (report only).
@@ -54,88 +60,18 @@ pub struct RunResults {
 /// One parameter point of the sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PointInfo {
-    /// Taker-in speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
-    /// The series the point belongs to (e.g. `speed`, `gauge`); empty for grid points.
+    /// The point (speed, gauge).
+    pub at: Point,
+    /// The series the point belongs to, in the sweep's order (`speed`, `gauge`; `grid` for a
+    /// grid's points). A point of no series (made in code) is compared as [`measured::ALL_GROUP`].
     pub series: Vec<String>,
 }
-
-/// One case's outcome.
-#[derive(Clone, Debug, PartialEq)]
-pub struct CaseRow {
-    /// The case key (16 hex digits).
-    pub key: String,
-    /// Index into [`RunResults::points`].
-    pub point: u32,
-    /// Tuft index.
-    pub tuft: u32,
-    /// Layer index.
-    pub layer: u32,
-    /// `done` or `failed`.
-    pub status: String,
-    /// Why the case failed (after its last attempt); `None` when done.
-    pub failure: Option<String>,
-    /// W, % (meaningless for a failed case).
-    pub w_percent: f64,
-    /// Whether the case needed dynamics (the layer was carded).
-    pub carded: bool,
-    /// Why the simulation ended.
-    pub reason: String,
-    /// Time of the (last) attempt, s.
-    pub seconds: f64,
-    /// The worker that ran it.
-    pub worker: u32,
-    /// Attempts made (1 when it succeeded first time).
-    pub attempts: u32,
-    /// LCP solves.
-    pub solves: u64,
-    /// FB Newton iterations, summed.
-    pub newton_iterations: u64,
-    /// PGS sweeps, summed.
-    pub pgs_sweeps: u64,
-    /// Solves answered by a fall-back method.
-    pub fallbacks: u64,
-    /// Solves that did not converge.
-    pub not_converged: u64,
-    /// Worst natural-map error of a returned LCP answer.
-    pub worst_error: f64,
-    /// Deepest contact overlap, as a fraction of the fibre diameter.
-    pub penetration: f64,
-    /// Largest distance of a gripped point from the feed's path, mm.
-    pub grip_error: f64,
-    /// Largest distance of a carded point from its tooth's path, mm.
-    pub card_error: f64,
-    /// The invariants a finished case broke, `; `-separated; empty when they held. Such a case
-    /// counts in W and is listed as broken.
-    pub broken: String,
-}
-
-impl CaseRow {
-    /// Whether the case finished (and so counts in the W statistics).
-    pub fn is_done(&self) -> bool {
-        self.status == STATUS_DONE
-    }
-
-    /// Whether the case finished and broke an invariant.
-    pub fn is_broken(&self) -> bool {
-        self.is_done() && !self.broken.is_empty()
-    }
-}
-
-/// [`CaseRow::status`] of a finished case.
-pub const STATUS_DONE: &str = "done";
-/// [`CaseRow::status`] of a case that failed on every attempt.
-pub const STATUS_FAILED: &str = "failed";
 
 /// One measured value of W.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measured {
-    /// Taker-in speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
+    /// The point it was measured at.
+    pub at: Point,
     /// Measured W, %.
     pub w_percent: f64,
 }
@@ -162,13 +98,13 @@ pub fn write_all(dir: &Path, run: &RunResults) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     let points = summarise(run)?;
     let comparison = run.measured.as_deref().map(|m| compare(&points, m));
-    atomic::write(&dir.join(files::CASES_CSV), &cases_csv::render(run)?)?;
-    atomic::write(&dir.join(files::SUMMARY_CSV), &summary_csv::render(&points)?)?;
-    atomic::write(&dir.join(files::SUMMARY_JSON), summary_json::render(run, &points, comparison.as_ref())?.as_bytes())?;
+    write(&dir.join(files::CASES_CSV), &cases_csv::render(run)?)?;
+    write(&dir.join(files::SUMMARY_CSV), &summary_csv::render(&points)?)?;
+    write(&dir.join(files::SUMMARY_JSON), summary_json::render(run, &points, comparison.as_ref())?.as_bytes())?;
     let measured = run.measured.as_deref();
-    atomic::write(&dir.join(files::W_VS_SPEED_SVG), plots::render(Axis::Speed, &points, measured)?.as_bytes())?;
-    atomic::write(&dir.join(files::W_VS_GAUGE_SVG), plots::render(Axis::Gauge, &points, measured)?.as_bytes())?;
-    atomic::write(&dir.join(files::REPORT_MD), report_md::render(run, &points, comparison.as_ref()).as_bytes())?;
+    write(&dir.join(files::W_VS_SPEED_SVG), plots::render(Axis::Speed, &points, measured)?.as_bytes())?;
+    write(&dir.join(files::W_VS_GAUGE_SVG), plots::render(Axis::Gauge, &points, measured)?.as_bytes())?;
+    write(&dir.join(files::REPORT_MD), report_md::render(run, &points, comparison.as_ref()).as_bytes())?;
     Ok(())
 }
 

@@ -55,7 +55,7 @@ pub(super) fn select(axis: Axis, points: &[PointSummary]) -> Vec<&PointSummary> 
     // The most common value of the other parameter.
     let mut others: Vec<(f64, usize)> = Vec::new();
     for p in points {
-        let (_, o) = coords(axis, p.point.speed_rpm, p.point.gauge_thou);
+        let (_, o) = coords(axis, p.point.at.speed_rpm, p.point.at.gauge_thou);
         match others.iter_mut().find(|(v, _)| same(*v, o)) {
             Some((_, n)) => *n += 1,
             None => others.push((o, 1)),
@@ -65,7 +65,7 @@ pub(super) fn select(axis: Axis, points: &[PointSummary]) -> Vec<&PointSummary> 
     let Some(&(common, _)) = others.first() else {
         return Vec::new();
     };
-    points.iter().filter(|p| same(coords(axis, p.point.speed_rpm, p.point.gauge_thou).1, common)).collect()
+    points.iter().filter(|p| same(coords(axis, p.point.at.speed_rpm, p.point.at.gauge_thou).1, common)).collect()
 }
 
 /// A padded range over `values` (±1 around a single value, [0, 1] for none).
@@ -88,14 +88,14 @@ pub(super) fn render(axis: Axis, points: &[PointSummary], measured: Option<&[Mea
     // Groups by the other parameter, ascending; each group's points ascending along the axis.
     let mut groups: Vec<(f64, Vec<&PointSummary>)> = Vec::new();
     for p in chosen.iter().filter(|p| p.w.mean.is_some()) {
-        let (_, o) = coords(axis, p.point.speed_rpm, p.point.gauge_thou);
+        let (_, o) = coords(axis, p.point.at.speed_rpm, p.point.at.gauge_thou);
         match groups.iter_mut().find(|(v, _)| same(*v, o)) {
             Some((_, g)) => g.push(p),
             None => groups.push((o, vec![p])),
         }
     }
     groups.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let x_of = |p: &PointSummary| coords(axis, p.point.speed_rpm, p.point.gauge_thou).0;
+    let x_of = |p: &PointSummary| coords(axis, p.point.at.speed_rpm, p.point.at.gauge_thou).0;
     for (_, g) in &mut groups {
         g.sort_by(|a, b| x_of(a).total_cmp(&x_of(b)));
     }
@@ -103,7 +103,7 @@ pub(super) fn render(axis: Axis, points: &[PointSummary], measured: Option<&[Mea
         .unwrap_or(&[])
         .iter()
         .filter_map(|m| {
-            let (x, o) = coords(axis, m.speed_rpm, m.gauge_thou);
+            let (x, o) = coords(axis, m.at.speed_rpm, m.at.gauge_thou);
             groups.iter().position(|(v, _)| same(*v, o)).map(|gi| (gi, x, m.w_percent))
         })
         .collect();

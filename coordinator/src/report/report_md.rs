@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use shared::stats::quantile_sorted;
 
-use super::{files, CaseRow, Comparison, PointSummary, RunResults};
+use super::{files, CaseRecord, Comparison, PointSummary, RunResults};
 
 /// Failed (or broken) cases listed one by one before the rest are only counted.
 const MAX_LISTED: usize = 50;
@@ -34,8 +34,8 @@ fn spread(mut v: Vec<f64>) -> [Option<f64>; 4] {
     [0.0, 0.5, 0.95, 1.0].map(|q| quantile_sorted(&v, q))
 }
 
-fn time_row(out: &mut String, label: &str, cases: &[&CaseRow]) {
-    let secs: Vec<f64> = cases.iter().map(|c| c.seconds).collect();
+fn time_row(out: &mut String, label: &str, cases: &[&CaseRecord]) {
+    let secs: Vec<f64> = cases.iter().map(|c| c.summary.seconds).collect();
     let total: f64 = secs.iter().filter(|s| s.is_finite()).sum();
     let [_, median, p95, _] = spread(secs);
     let _ = writeln!(out, "| {label} | {} | {} | {} | {total:.1} |", cases.len(), r(median, 3), r(p95, 3));
@@ -43,17 +43,23 @@ fn time_row(out: &mut String, label: &str, cases: &[&CaseRow]) {
 
 /// A table of `cases` (at most [`MAX_LISTED`] rows, the rest counted), its last column `what`
 /// holding `text` of each case.
-fn case_table(out: &mut String, run: &RunResults, cases: &[&CaseRow], what: &str, text: impl Fn(&CaseRow) -> String) {
+fn case_table(
+    out: &mut String,
+    run: &RunResults,
+    cases: &[&CaseRecord],
+    what: &str,
+    text: impl Fn(&CaseRecord) -> String,
+) {
     let _ = writeln!(
         out,
         "| key | speed (rpm) | gauge (thou) | tuft | layer | attempts | {what} |\n|---|---:|---:|---:|---:|---:|---|"
     );
     for c in cases.iter().take(MAX_LISTED) {
         let (speed, gauge) =
-            run.points.get(c.point as usize).map_or((f64::NAN, f64::NAN), |p| (p.speed_rpm, p.gauge_thou));
+            run.points.get(c.point as usize).map_or((f64::NAN, f64::NAN), |p| (p.at.speed_rpm, p.at.gauge_thou));
         let cell = text(c).replace('|', "\\|").replace('\n', " ");
         let _ =
-            writeln!(out, "| `{}` | {speed} | {gauge} | {} | {} | {} | {cell} |", c.key, c.tuft, c.layer, c.attempts);
+            writeln!(out, "| `{}` | {speed} | {gauge} | {} | {} | {} | {cell} |", c.key(), c.tuft, c.layer, c.attempts);
     }
     if cases.len() > MAX_LISTED {
         let _ = writeln!(out, "\n… and {} more: see `{}`.", cases.len() - MAX_LISTED, files::CASES_CSV);
@@ -64,8 +70,8 @@ fn case_table(out: &mut String, run: &RunResults, cases: &[&CaseRow], what: &str
 /// Renders `report.md`.
 pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Option<&Comparison>) -> String {
     let mut out = String::new();
-    let done: Vec<&CaseRow> = run.cases.iter().filter(|c| c.is_done()).collect();
-    let failed: Vec<&CaseRow> = run.cases.iter().filter(|c| !c.is_done()).collect();
+    let done: Vec<&CaseRecord> = run.cases.iter().filter(|c| c.summary.is_done()).collect();
+    let failed: Vec<&CaseRecord> = run.cases.iter().filter(|c| c.summary.is_failed()).collect();
     let _ = writeln!(out, "# {}\n", run.title);
     let _ = writeln!(
         out,
@@ -100,8 +106,8 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
         let _ = writeln!(
             out,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} – {} |",
-            p.point.speed_rpm,
-            p.point.gauge_thou,
+            p.point.at.speed_rpm,
+            p.point.at.gauge_thou,
             p.point.series.join(", "),
             p.cases,
             p.failed,
@@ -125,7 +131,7 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
             let d = s.deviations.as_ref();
             let largest = d.and_then(|d| s.pairs.get(d.largest.index).map(|p| (p, d.largest.deviation))).map_or_else(
                 || "–".to_string(),
-                |(p, dev)| format!("{dev:+.3} at {} rpm, {} thou", p.speed_rpm, p.gauge_thou),
+                |(p, dev)| format!("{dev:+.3} at {} rpm, {} thou", p.at.speed_rpm, p.at.gauge_thou),
             );
             let _ = writeln!(
                 out,
@@ -149,8 +155,8 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
                 let _ = writeln!(
                     out,
                     "| {} | {} | {:.3} | {:.3} | {:+.3} |",
-                    p.speed_rpm,
-                    p.gauge_thou,
+                    p.at.speed_rpm,
+                    p.at.gauge_thou,
                     p.simulated,
                     p.measured,
                     p.simulated - p.measured
@@ -162,8 +168,11 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
             let _ = writeln!(out, "Measured rows not compared:\n");
             for u in &c.unmatched {
                 let m = u.measured;
-                let _ =
-                    writeln!(out, "- {} rpm, {} thou, W {} %: {}", m.speed_rpm, m.gauge_thou, m.w_percent, u.reason);
+                let _ = writeln!(
+                    out,
+                    "- {} rpm, {} thou, W {} %: {}",
+                    m.at.speed_rpm, m.at.gauge_thou, m.w_percent, u.reason
+                );
             }
             out.push('\n');
         }
@@ -177,7 +186,7 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
     );
 
     let _ = writeln!(out, "## Solver health\n");
-    let [lo, med, p95, hi] = spread(done.iter().map(|c| c.worst_error).collect());
+    let [lo, med, p95, hi] = spread(done.iter().map(|c| c.summary.solver.worst_error).collect());
     let _ = writeln!(
         out,
         "Worst LCP error per finished case: min {}, median {}, p95 {}, max {}.",
@@ -186,17 +195,18 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
         e(p95),
         e(hi)
     );
-    let [_, _, pen95, pen_max] = spread(done.iter().map(|c| c.penetration).collect());
+    let [_, _, pen95, pen_max] = spread(done.iter().map(|c| c.summary.invariants.penetration).collect());
     let _ = writeln!(
         out,
         "Deepest overlap per case (fraction of the fibre diameter d_f): p95 {}, max {}.",
         e(pen95),
         e(pen_max)
     );
-    let solves: u64 = run.cases.iter().map(|c| c.solves).sum();
-    let fallbacks: u64 = run.cases.iter().map(|c| c.fallbacks).sum();
-    let not_converged: u64 = run.cases.iter().map(|c| c.not_converged).sum();
-    let nc_cases = run.cases.iter().filter(|c| c.not_converged > 0).count();
+    let solvers = || run.cases.iter().map(|c| &c.summary.solver);
+    let solves: u64 = solvers().map(|s| s.solves).sum();
+    let fallbacks: u64 = solvers().map(|s| s.fallbacks).sum();
+    let not_converged: u64 = solvers().map(|s| s.not_converged).sum();
+    let nc_cases = solvers().filter(|s| s.not_converged > 0).count();
     let retried = run.cases.iter().filter(|c| c.attempts > 1).count();
     let _ = writeln!(
         out,
@@ -207,11 +217,9 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
         let _ = writeln!(out, "No case failed.\n");
     } else {
         let _ = writeln!(out, "Failed cases ({}):\n", failed.len());
-        case_table(&mut out, run, &failed, "reason", |c| {
-            c.failure.as_deref().unwrap_or("(no reason given)").to_owned()
-        });
+        case_table(&mut out, run, &failed, "reason", |c| c.summary.failure().unwrap_or("(no reason given)").to_owned());
     }
-    let broken: Vec<&CaseRow> = done.iter().copied().filter(|c| c.is_broken()).collect();
+    let broken: Vec<&CaseRecord> = done.iter().copied().filter(|c| c.summary.is_broken()).collect();
     if broken.is_empty() {
         let _ = writeln!(out, "Every finished case held the invariants.\n");
     } else {
@@ -221,15 +229,15 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
              --gauge G --tuft T --layer L`):\n",
             broken.len()
         );
-        case_table(&mut out, run, &broken, "broken", |c| c.broken.clone());
+        case_table(&mut out, run, &broken, "broken", |c| c.summary.broken_text());
     }
 
     let _ = writeln!(out, "## Time per case\n\nSeconds per case (the last attempt).\n");
     let _ = writeln!(out, "| cases | n | median | p95 | total |\n|---|---:|---:|---:|---:|");
-    let all: Vec<&CaseRow> = run.cases.iter().collect();
+    let all: Vec<&CaseRecord> = run.cases.iter().collect();
     time_row(&mut out, "all", &all);
-    let carded: Vec<&CaseRow> = done.iter().copied().filter(|c| c.carded).collect();
-    let not_carded: Vec<&CaseRow> = done.iter().copied().filter(|c| !c.carded).collect();
+    let carded: Vec<&CaseRecord> = done.iter().copied().filter(|c| c.summary.carded).collect();
+    let not_carded: Vec<&CaseRecord> = done.iter().copied().filter(|c| !c.summary.carded).collect();
     time_row(&mut out, "carded", &carded);
     time_row(&mut out, "not carded", &not_carded);
     if !failed.is_empty() {

@@ -25,8 +25,8 @@ pub(super) fn render(points: &[PointSummary]) -> anyhow::Result<Vec<u8>> {
     w.write_record(HEADER)?;
     for p in points {
         w.write_record([
-            p.point.speed_rpm.to_string(),
-            p.point.gauge_thou.to_string(),
+            p.point.at.speed_rpm.to_string(),
+            p.point.at.gauge_thou.to_string(),
             p.point.series.join(";"),
             p.cases.to_string(),
             p.failed.to_string(),

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::{Comparison, Measured, PointSummary, RunResults};
+use super::{Comparison, Measured, Point, PointSummary, RunResults};
 
 #[derive(Serialize)]
 struct Json<'a> {
@@ -23,8 +23,8 @@ struct Json<'a> {
 
 #[derive(Serialize)]
 struct PointJson<'a> {
-    speed_rpm: f64,
-    gauge_thou: f64,
+    #[serde(flatten)]
+    at: Point,
     series: &'a [String],
     cases: usize,
     failed: usize,
@@ -41,8 +41,8 @@ struct PointJson<'a> {
 
 #[derive(Serialize)]
 struct LargestJson {
-    speed_rpm: f64,
-    gauge_thou: f64,
+    #[serde(flatten)]
+    at: Point,
     simulated: f64,
     measured: f64,
     /// simulated − measured, percentage points.
@@ -66,8 +66,8 @@ struct SeriesJson {
 
 #[derive(Serialize)]
 struct UnmatchedJson {
-    speed_rpm: f64,
-    gauge_thou: f64,
+    #[serde(flatten)]
+    at: Point,
     w_percent: f64,
     reason: &'static str,
 }
@@ -84,8 +84,7 @@ pub(super) fn render(
         points: points
             .iter()
             .map(|p| PointJson {
-                speed_rpm: p.point.speed_rpm,
-                gauge_thou: p.point.gauge_thou,
+                at: p.point.at,
                 series: &p.point.series,
                 cases: p.cases,
                 failed: p.failed,
@@ -115,13 +114,16 @@ pub(super) fn render(
                         relative_mae: d.and_then(|d| d.relative_mae),
                         rmse_pp: d.map(|d| d.rmse),
                         largest_deviation: largest.map(|(p, dev)| LargestJson {
-                            speed_rpm: p.speed_rpm,
-                            gauge_thou: p.gauge_thou,
+                            at: p.at,
                             simulated: p.simulated,
                             measured: p.measured,
                             deviation_pp: dev,
                         }),
-                        pairs: s.pairs.iter().map(|p| (p.speed_rpm, p.gauge_thou, p.simulated, p.measured)).collect(),
+                        pairs: s
+                            .pairs
+                            .iter()
+                            .map(|p| (p.at.speed_rpm, p.at.gauge_thou, p.simulated, p.measured))
+                            .collect(),
                     };
                     (s.name.as_str(), json)
                 })
@@ -131,8 +133,8 @@ pub(super) fn render(
             c.unmatched
                 .iter()
                 .map(|u| {
-                    let Measured { speed_rpm, gauge_thou, w_percent } = u.measured;
-                    UnmatchedJson { speed_rpm, gauge_thou, w_percent, reason: u.reason }
+                    let Measured { at, w_percent } = u.measured;
+                    UnmatchedJson { at, w_percent, reason: u.reason }
                 })
                 .collect()
         }),

@@ -2,6 +2,9 @@
 
 use std::path::Path;
 
+use shared::sim::stats::{Broken, Invariants, SolverStats};
+use shared::sim::CaseSummary;
+
 use super::aggregate::LayerMean;
 use super::measured::MeasuredError;
 use super::*;
@@ -13,39 +16,47 @@ use super::*;
 /// the grip invariant.
 fn made_up() -> RunResults {
     let points = vec![
-        PointInfo { speed_rpm: 500.0, gauge_thou: 8.0, series: vec!["speed".into()] },
-        PointInfo { speed_rpm: 600.0, gauge_thou: 8.0, series: vec!["speed".into()] },
-        PointInfo { speed_rpm: 700.0, gauge_thou: 8.0, series: vec!["speed".into(), "gauge".into()] },
-        PointInfo { speed_rpm: 700.0, gauge_thou: 12.0, series: vec!["gauge".into()] },
+        PointInfo { at: Point::new(500.0, 8.0), series: vec!["speed".into()] },
+        PointInfo { at: Point::new(600.0, 8.0), series: vec!["speed".into()] },
+        PointInfo { at: Point::new(700.0, 8.0), series: vec!["speed".into(), "gauge".into()] },
+        PointInfo { at: Point::new(700.0, 12.0), series: vec!["gauge".into()] },
     ];
     let w = [[10.0, 20.0, 30.0, 40.0], [30.0, 30.0, 40.0, 40.0], [40.0, 50.0, 50.0, 60.0], [5.0, f64::NAN, 7.0, 9.0]];
     let mut cases = Vec::new();
     for (p, ws) in w.iter().enumerate() {
         for (i, &wp) in ws.iter().enumerate() {
             let failed = wp.is_nan();
-            cases.push(CaseRow {
-                key: format!("{:016x}", 0x1000 * (p + 1) + i),
-                point: p as u32,
-                tuft: (i / 2) as u32,
-                layer: (i % 2) as u32,
-                status: if failed { STATUS_FAILED } else { STATUS_DONE }.to_string(),
-                failure: failed.then(|| "panic: index out of bounds, at \"x\"".to_string()),
-                w_percent: if failed { 0.0 } else { wp },
-                carded: i % 2 == 1,
-                reason: "done".into(),
-                seconds: 0.5 + i as f64,
-                worker: (i % 2) as u32,
-                attempts: if failed { 3 } else { 1 },
+            let key = (0x1000 * (p + 1) + i) as u64;
+            let mut s = if failed {
+                CaseSummary::failed(key, "panic: index out of bounds, at \"x\"")
+            } else {
+                CaseSummary::done(key, wp)
+            };
+            s.carded = i % 2 == 1;
+            s.seconds = 0.5 + i as f64;
+            s.solver = SolverStats {
                 solves: 10,
                 newton_iterations: 40,
                 pgs_sweeps: 5,
                 fallbacks: u64::from(i == 3),
-                not_converged: 0,
                 worst_error: 1e-9 * (i + 1) as f64,
+                ..SolverStats::default()
+            };
+            let grip_broken = p == 1 && i == 3;
+            s.invariants = Invariants {
                 penetration: 1e-4,
-                grip_error: if p == 1 && i == 3 { 0.0102 } else { 1e-4 },
-                card_error: 2e-3,
-                broken: if p == 1 && i == 3 { "gripped point 0.0102 mm off".into() } else { String::new() },
+                grip_position_error: if grip_broken { 0.0102 } else { 1e-4 },
+                card_position_error: 2e-3,
+                ..Invariants::default()
+            };
+            s.broken = if grip_broken { Broken::GRIP } else { Broken::NONE };
+            cases.push(CaseRecord {
+                summary: s,
+                point: p as u32,
+                tuft: (i / 2) as u32,
+                layer: (i % 2) as u32,
+                attempts: if failed { 3 } else { 1 },
+                worker: (i % 2) as u32,
             });
         }
     }
@@ -117,7 +128,7 @@ fn summary_files_are_byte_identical_across_worker_counts_and_timing() {
     other.wall_seconds = 99.0;
     for c in &mut other.cases {
         c.worker += 3;
-        c.seconds *= 1.7;
+        c.summary.seconds *= 1.7;
     }
     write_all(b.path(), &other).expect("written");
     for name in [files::SUMMARY_CSV, files::SUMMARY_JSON] {
@@ -213,7 +224,7 @@ fn measured_statistics_per_series() {
     );
     let measured = read_measured(&path).expect("valid");
     assert_eq!(measured.len(), 5);
-    assert_eq!(measured[2], Measured { speed_rpm: 700.0, gauge_thou: 8.0, w_percent: 45.0 });
+    assert_eq!(measured[2], Measured { at: Point::new(700.0, 8.0), w_percent: 45.0 });
     let mut run = made_up();
     run.measured = Some(measured);
     let points = summarise(&run).expect("valid");
@@ -234,9 +245,9 @@ fn measured_statistics_per_series() {
     assert_eq!((gauge.axis, gauge.pairs.len(), gauge.pearson, gauge.spearman), (Axis::Gauge, 2, None, None));
     let d = gauge.deviations.expect("n = 2");
     assert!(close(d.mae, 4.0));
-    assert_eq!(gauge.pairs[d.largest.index].gauge_thou, 8.0);
+    assert_eq!(gauge.pairs[d.largest.index].at.gauge_thou, 8.0);
     assert_eq!(c.unmatched.len(), 1);
-    assert_eq!(c.unmatched[0].measured.speed_rpm, 900.0);
+    assert_eq!(c.unmatched[0].measured.at.speed_rpm, 900.0);
 
     // The same numbers reach summary.json and report.md.
     write_all(dir.path(), &run).expect("written");
@@ -302,9 +313,9 @@ fn svg_plots_exist_and_contain_the_points() {
     assert!(speed.contains("taker-in speed (rpm)") && gauge.contains("gauge (thou)"));
     // With measured data, the matching measured points too (900/8 is on the speed plot's gauge).
     run.measured = Some(vec![
-        Measured { speed_rpm: 500.0, gauge_thou: 8.0, w_percent: 20.0 },
-        Measured { speed_rpm: 900.0, gauge_thou: 8.0, w_percent: 1.0 },
-        Measured { speed_rpm: 700.0, gauge_thou: 12.0, w_percent: 10.0 },
+        Measured { at: Point::new(500.0, 8.0), w_percent: 20.0 },
+        Measured { at: Point::new(900.0, 8.0), w_percent: 1.0 },
+        Measured { at: Point::new(700.0, 12.0), w_percent: 10.0 },
     ]);
     write_all(dir.path(), &run).expect("written");
     assert_eq!(circles(&read(dir.path(), files::W_VS_SPEED_SVG)), 3 + 2);
@@ -319,9 +330,9 @@ fn plots_of_a_grid_use_the_most_common_gauge() {
     }
     let points = summarise(&run).expect("valid");
     let chosen = plots::select(Axis::Speed, &points);
-    assert_eq!(chosen.iter().map(|p| p.point.speed_rpm).collect::<Vec<_>>(), [500.0, 600.0, 700.0]);
+    assert_eq!(chosen.iter().map(|p| p.point.at.speed_rpm).collect::<Vec<_>>(), [500.0, 600.0, 700.0]);
     let chosen = plots::select(Axis::Gauge, &points);
-    assert_eq!(chosen.iter().map(|p| p.point.gauge_thou).collect::<Vec<_>>(), [8.0, 12.0], "speed 700 twice");
+    assert_eq!(chosen.iter().map(|p| p.point.at.gauge_thou).collect::<Vec<_>>(), [8.0, 12.0], "speed 700 twice");
     let empty = plots::render(Axis::Speed, &[], None).expect("drawn");
     assert!(empty.contains("no data") && circles(&empty) == 0);
 }

@@ -38,7 +38,9 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     let _lock = lock(out)?;
     let dir = RunDir::prepare(out, &plan.sweep, &plan.spec_text).map_err(|e| bad(e.to_string()))?;
     let worker_config = out.join(WORKER_CONFIG);
-    write_atomically(&worker_config, &toml::to_string(&plan.sweep.spec.config)?)?;
+    let text = toml::to_string(&plan.sweep.spec.config)?;
+    shared::files::write_atomic(&worker_config, text.as_bytes())
+        .with_context(|| format!("writing {}", worker_config.display()))?;
     let (journal, replay) = dir.open_journal()?;
     if replay.dropped_bytes > 0 {
         tracing::warn!(
@@ -47,7 +49,7 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
         );
     }
     let mut finished: std::collections::BTreeMap<CaseKey, CaseRecord> =
-        replay.records.into_iter().map(|r| (r.key, r)).collect();
+        replay.records.into_iter().map(|r| (r.key(), r)).collect();
     let jobs = plan::jobs(&plan.sweep, &finished);
     tracing::info!(
         cases = plan.sweep.cases.len(),
@@ -66,14 +68,21 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
         opts.lease = lease_for(plan.case_limit);
         let mut s = sink::JournalSink::new(&plan.sweep, journal, plan.sweep.cases.len() - jobs.len());
         let end = dispatch(jobs, &opts, &mut s)?;
-        finished.extend(s.into_records().into_iter().map(|r| (r.key, r)));
+        finished.extend(s.into_records().into_iter().map(|r| (r.key(), r)));
         end
     };
     let results = sink::results(plan, &finished, start.elapsed().as_secs_f64());
     crate::report::write_all(out, &results)?;
+    tracing::info!(
+        report = %out.join(crate::report::files::REPORT_MD).display(),
+        summary = %out.join(crate::report::files::SUMMARY_CSV).display(),
+        cases = %out.join(crate::report::files::CASES_CSV).display(),
+        took = %sink::duration(start.elapsed()),
+        "results written"
+    );
     match end {
         DispatchEnd::Completed => {
-            let failed = results.cases.iter().filter(|c| !c.is_done()).count();
+            let failed = results.cases.iter().filter(|c| c.summary.is_failed()).count();
             tracing::info!(cases = results.cases.len(), failed, out = %out.display(), "sweep complete");
             // The results are written either way; a case that failed after its retries is a
             // failure of the run, so that scripts and Slurm see it.
@@ -120,17 +129,6 @@ fn lock(out: &Path) -> anyhow::Result<std::fs::File> {
 /// sweeps into different folders never meet.
 fn run_id(out: &Path) -> anyhow::Result<String> {
     let canonical = out.canonicalize().with_context(|| format!("resolving {}", out.display()))?;
-    // FNV-1a 64 of the path's bytes: stable across builds and platforms of one machine.
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in canonical.as_os_str().as_encoded_bytes() {
-        h = (h ^ u64::from(*b)).wrapping_mul(0x0100_0000_01b3);
-    }
-    Ok(format!("tsw-{h:016x}"))
-}
-
-/// Writes `text` to `path` through a temporary file and a rename.
-fn write_atomically(path: &Path, text: &str) -> anyhow::Result<()> {
-    let tmp = path.with_extension("toml.tmp");
-    std::fs::write(&tmp, text).with_context(|| format!("writing {}", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+    // Stable across builds and platforms of one machine.
+    Ok(format!("tsw-{:016x}", shared::sweep::fnv1a64(canonical.as_os_str().as_encoded_bytes())))
 }

@@ -106,15 +106,7 @@ pub fn jobs(sweep: &SweepPlan, finished: &BTreeMap<CaseKey, CaseRecord>) -> Vec<
         .map(|c| {
             let p = sweep.point(c);
             let light = shared::sim::below_gauge(&p.config, c.layer);
-            let task = CaseTask {
-                key: c.key.0,
-                point: c.point,
-                tuft: c.tuft,
-                layer: c.layer,
-                attempt: 0,
-                speed_rpm: p.speed_rpm,
-                gauge_thou: p.gauge_thou,
-            };
+            let task = CaseTask { key: c.key.0, point: c.point, tuft: c.tuft, layer: c.layer, attempt: 0, at: p.at };
             Job { task, light }
         })
         .collect()

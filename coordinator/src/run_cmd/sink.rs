@@ -5,18 +5,19 @@
 use std::collections::{BTreeMap, HashMap};
 
 use shared::journal::Journal;
-use shared::protocol::{CaseOutcome, CaseTask};
-use shared::sweep::{CaseKey, CasePlan, CaseRecord, CaseStatus, Point, SweepPlan};
+use shared::protocol::CaseTask;
+use shared::sim::CaseSummary;
+use shared::sweep::{CaseKey, CasePlan, CaseRecord, PointPlan, SweepPlan};
 
 use super::plan::RunPlan;
 use crate::dispatch::{Progress, Sink};
-use crate::report::{CaseRow, PointInfo, RunResults, STATUS_DONE, STATUS_FAILED};
+use crate::report::{PointInfo, RunResults};
 
 /// Appends finished cases to the journal.
 pub struct JournalSink<'a> {
     cases: HashMap<u64, &'a CasePlan>,
     /// The sweep's points, to name a case's speed and gauge in the log.
-    points: &'a [Point],
+    points: &'a [PointPlan],
     journal: Journal<CaseRecord>,
     records: Vec<CaseRecord>,
     /// Records given to `finished` and not yet committed.
@@ -41,20 +42,19 @@ impl<'a> JournalSink<'a> {
 }
 
 impl Sink for JournalSink<'_> {
-    fn finished(&mut self, task: &CaseTask, outcome: &CaseOutcome, worker: u32, attempts: u32) -> anyhow::Result<()> {
+    fn finished(&mut self, task: &CaseTask, outcome: &CaseSummary, worker: u32, attempts: u32) -> anyhow::Result<()> {
         let case = self
             .cases
             .get(&task.key)
             .ok_or_else(|| anyhow::anyhow!("a worker returned case {:016x}, which is not in the sweep", task.key))?;
-        let r = CaseRecord::from_outcome(case, outcome, worker, attempts);
+        let r = CaseRecord::new(case, *outcome, worker, attempts);
         let point = self.points.get(r.point as usize);
-        let (speed_rpm, gauge_thou) = (point.map(|p| p.speed_rpm), point.map(|p| p.gauge_thou));
-        let (tuft, layer) = (r.tuft, r.layer);
-        if r.status == CaseStatus::Failed {
-            let failure = r.failure.as_deref().unwrap_or("");
-            tracing::warn!(key = %r.key, speed_rpm, gauge_thou, tuft, layer, attempts, failure, "case failed");
-        } else if !r.broken.is_empty() {
-            tracing::warn!(key = %r.key, speed_rpm, gauge_thou, tuft, layer, broken = %r.broken, "case broke an invariant");
+        let (speed_rpm, gauge_thou) = (point.map(|p| p.at.speed_rpm), point.map(|p| p.at.gauge_thou));
+        let (key, tuft, layer, s) = (r.key(), r.tuft, r.layer, &r.summary);
+        if let Some(failure) = s.failure() {
+            tracing::warn!(%key, speed_rpm, gauge_thou, tuft, layer, attempts, failure, "case failed");
+        } else if s.is_broken() {
+            tracing::warn!(%key, speed_rpm, gauge_thou, tuft, layer, broken = %s.broken_text(), "case broke an invariant");
         }
         self.uncommitted.push(r);
         Ok(())
@@ -73,7 +73,7 @@ impl Sink for JournalSink<'_> {
             total = self.total,
             percent = format!("{:.1}", 100.0 * done as f64 / self.total.max(1) as f64),
             rate = format!("{:.2}/s", p.rate),
-            eta = p.eta.map_or_else(|| "?".to_owned(), |d| format!("{:.0} s", d.as_secs_f64())),
+            eta = p.eta.map_or_else(|| "?".to_owned(), duration),
             failed = p.failed,
             workers = p.live_workers,
             "progress"
@@ -81,19 +81,25 @@ impl Sink for JournalSink<'_> {
     }
 }
 
+/// A duration as people read it: `2 h 05 min`, `7 min 12 s`, `45 s`.
+pub fn duration(d: std::time::Duration) -> String {
+    let s = d.as_secs_f64().round() as u64;
+    match (s / 3600, s / 60 % 60, s % 60) {
+        (0, 0, sec) => format!("{sec} s"),
+        (0, min, sec) => format!("{min} min {sec:02} s"),
+        (h, min, _) => format!("{h} h {min:02} min"),
+    }
+}
+
 /// The results of the plan's cases that the journal holds, in case-key order.
 pub fn results(plan: &RunPlan, finished: &BTreeMap<CaseKey, CaseRecord>, wall_seconds: f64) -> RunResults {
     let sweep = &plan.sweep;
-    let cases = sweep.cases.iter().filter_map(|c| finished.get(&c.key)).map(row).collect();
+    let cases = sweep.cases.iter().filter_map(|c| finished.get(&c.key)).copied().collect();
     RunResults {
         title: plan.title.clone(),
         config_toml: sweep.spec.to_toml(),
         config_hash: format!("{:016x}", sweep.config_hash()),
-        points: sweep
-            .points
-            .iter()
-            .map(|p| PointInfo { speed_rpm: p.speed_rpm, gauge_thou: p.gauge_thou, series: p.series.clone() })
-            .collect(),
+        points: sweep.points.iter().map(|p| PointInfo { at: p.at, series: p.series.clone() }).collect(),
         cases,
         measured: plan.measured.clone(),
         wall_seconds,
@@ -101,29 +107,14 @@ pub fn results(plan: &RunPlan, finished: &BTreeMap<CaseKey, CaseRecord>, wall_se
     }
 }
 
-fn row(r: &CaseRecord) -> CaseRow {
-    CaseRow {
-        key: r.key.to_string(),
-        point: r.point,
-        tuft: r.tuft,
-        layer: r.layer,
-        status: if r.status == CaseStatus::Done { STATUS_DONE } else { STATUS_FAILED }.to_owned(),
-        failure: r.failure.clone(),
-        w_percent: r.w_percent,
-        carded: r.carded,
-        reason: r.reason.clone(),
-        seconds: r.seconds,
-        worker: r.worker,
-        attempts: r.attempts,
-        solves: r.solves,
-        newton_iterations: r.newton_iterations,
-        pgs_sweeps: r.pgs_sweeps,
-        fallbacks: r.fallbacks,
-        not_converged: r.not_converged,
-        worst_error: r.worst_error,
-        penetration: r.penetration,
-        grip_error: r.grip_error,
-        card_error: r.card_error,
-        broken: r.broken.clone(),
+#[cfg(test)]
+mod tests {
+    use std::time::Duration;
+
+    #[test]
+    fn durations_read_in_hours_and_minutes() {
+        assert_eq!(super::duration(Duration::from_secs_f64(44.6)), "45 s");
+        assert_eq!(super::duration(Duration::from_secs(432)), "7 min 12 s");
+        assert_eq!(super::duration(Duration::from_secs(12_160)), "3 h 22 min");
     }
 }

@@ -3,7 +3,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use shared::sweep::{CaseStatus, RunDir};
+use shared::sweep::RunDir;
 
 use super::{bad, LOCK_FILE};
 
@@ -14,10 +14,11 @@ pub fn status(dir: &Path) -> anyhow::Result<()> {
     let finished = run.finished()?;
     let total = run.manifest().cases as usize;
     let done = finished.len();
-    let failed = finished.values().filter(|r| r.status == CaseStatus::Failed).count();
-    let carded = finished.values().filter(|r| r.carded).count();
-    let broken = finished.values().filter(|r| !r.broken.is_empty()).count();
-    let seconds: f64 = finished.values().map(|r| r.seconds).sum();
+    let summaries = || finished.values().map(|r| &r.summary);
+    let failed = summaries().filter(|s| s.is_failed()).count();
+    let carded = summaries().filter(|s| s.carded).count();
+    let broken = summaries().filter(|s| s.is_broken()).count();
+    let seconds: f64 = summaries().map(|s| s.seconds).sum();
     let per_case = if done > 0 { seconds / done as f64 } else { 0.0 };
     let running = match std::fs::OpenOptions::new().write(true).open(dir.join(LOCK_FILE)) {
         Ok(f) => match f.try_lock() {

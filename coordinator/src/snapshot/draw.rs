@@ -6,9 +6,9 @@
 //! only draws. The SVG is composed with the `svg` crate (no string-built markup). Non-finite
 //! coordinates are dropped, with a `tracing` warning, so the output never holds `NaN` or `inf`.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
-use anyhow::{bail, Context};
+use anyhow::Context;
 use svg::node::element::{Circle, Group, Line, Polyline, Rectangle, Text, Title};
 use svg::Document;
 
@@ -85,31 +85,12 @@ pub struct Snapshot {
 
 /// Draws `s` into an SVG file at `path`.
 ///
-/// The document is written to a temporary file beside `path`, then renamed over it, so a failed
-/// write leaves no partial file and an existing file is replaced only by a complete one. Errors
-/// name the path.
+/// The document is written atomically (`shared::files::write_atomic`): a failed write leaves no
+/// partial file and an existing file is replaced only by a complete one. Errors name the path.
 pub fn write_svg(path: &Path, s: &Snapshot) -> anyhow::Result<()> {
-    let document = render(s);
-    let text = document.to_string();
-    let tmp = temporary_sibling(path)?;
-    let result = std::fs::write(&tmp, text.as_bytes()).and_then(|()| std::fs::rename(&tmp, path));
-    if let Err(e) = result {
-        // Best effort: the error that matters is the one above.
-        let _ = std::fs::remove_file(&tmp);
-        return Err(e).with_context(|| format!("writing the snapshot SVG {}", path.display()));
-    }
-    Ok(())
-}
-
-/// A name in `path`'s folder for the write-then-rename.
-fn temporary_sibling(path: &Path) -> anyhow::Result<PathBuf> {
-    let Some(name) = path.file_name() else {
-        bail!("writing the snapshot SVG {}: the path does not name a file", path.display());
-    };
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".tmp{}", std::process::id()));
-    Ok(path.with_file_name(tmp_name))
+    let text = render(s).to_string();
+    shared::files::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("writing the snapshot SVG {}", path.display()))
 }
 
 // Layout, in pixels.

@@ -1,78 +1,8 @@
-//! The solver's parameters and the fidelity knobs of MODEL.md §8.
+//! The fidelity knobs of MODEL.md §8.
 
 use serde::{Deserialize, Serialize};
 
 use super::{check, check_fields, ConfigError, Fields, Range};
-use crate::lcp::{Method, SolveOptions};
-
-/// The LCP solver as a case uses it.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct SolverParams {
-    /// Natural-map error tolerance [1e-5, P].
-    pub tolerance: f64,
-    /// Method [auto].
-    pub method: Method,
-    /// FB Newton iterations at most per solve [100].
-    pub max_newton_iterations: u32,
-    /// PGS warm-up sweeps at most [10 000] (0: Newton first).
-    pub pgs_warmup: u32,
-    /// The warm-up hands over to Newton once PGS's error falls by less than this factor a sweep,
-    /// averaged over 5 sweeps [1.0: never early — PGS runs to the tolerance, to divergence or to
-    /// `pgs_warmup` sweeps, then Newton and the other fall-backs]. On scene LCPs (≈ 5000 unknowns, a tuft's contact network) one FB
-    /// Newton iteration costs as much as hundreds of PGS sweeps (a sparse LU with heavy fill):
-    /// measured on tuft 0, layer 50, 700 rpm, 8 thou, the `lcp bench` policy (0.95, 200 sweeps)
-    /// spent 91 s in the solver, (0.99, 500) 58 s, (0.999, 3000) 11 s, PGS alone 7.8 s; on layer
-    /// 20, (0.999, 3000) 19.9 s, (0.9999, 10 000) 12.5 s and PGS alone 3.4 s. Every solve
-    /// converged in all of these.
-    pub pgs_contraction: f64,
-    /// Wall-time limit of one solve, seconds [none].
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub time_limit_s: Option<f64>,
-}
-
-impl Default for SolverParams {
-    fn default() -> Self {
-        Self {
-            tolerance: 1e-5,
-            method: Method::Auto,
-            max_newton_iterations: 100,
-            pgs_warmup: 10_000,
-            pgs_contraction: 1.0,
-            time_limit_s: None,
-        }
-    }
-}
-
-/// The solver's numeric fields and their ranges.
-pub(super) const SOLVER_FIELDS: &Fields<SolverParams> = &[
-    (Range::real("solver.tolerance", 1e-15, 1.0, "", "the paper's 1e-5; the error is relative"), |s| Some(s.tolerance)),
-    (Range::int("solver.max_newton_iterations", 1, 100_000, "", "100"), |s| Some(f64::from(s.max_newton_iterations))),
-    (Range::int("solver.pgs_warmup", 0, 10_000_000, "", "10 000"), |s| Some(f64::from(s.pgs_warmup))),
-    (Range::positive("solver.pgs_contraction", 1.0, "", "1 (never early)"), |s| Some(s.pgs_contraction)),
-    (Range::positive("solver.time_limit_s", 86_400.0, "s", "none: a solve's time limit, at most a day"), |s| {
-        s.time_limit_s
-    }),
-];
-
-impl SolverParams {
-    /// Checks every range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        check_fields(self, SOLVER_FIELDS)
-    }
-
-    /// The solver options these parameters mean.
-    pub fn options(&self) -> SolveOptions {
-        let mut o = SolveOptions { method: self.method, tol: self.tolerance, ..SolveOptions::default() };
-        o.newton.max_iter = self.max_newton_iterations as usize;
-        o.pgs_warmup = self.pgs_warmup as usize;
-        // 1 means no early hand-over: PGS's error is not monotone, so "while it falls" would stop
-        // it at the first uptick.
-        o.pgs_warmup_contraction = if self.pgs_contraction >= 1.0 { f64::INFINITY } else { self.pgs_contraction };
-        o.time_limit = self.time_limit_s;
-        o
-    }
-}
 
 /// The "model only what the scene needs" rules (MODEL.md §8); each can be switched off.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -208,11 +138,6 @@ mod tests {
 
     #[test]
     fn documented_defaults() {
-        let s = SolverParams::default();
-        assert_eq!(
-            (s.tolerance, s.method, s.max_newton_iterations, s.pgs_warmup, s.pgs_contraction, s.time_limit_s),
-            (1e-5, Method::Auto, 100, 10_000, 1.0, None)
-        );
         let f = Fidelity::default();
         assert_eq!(
             (f.substeps, f.friction_directions, f.contact_margin_mm, f.baumgarte, f.touching_tolerance),
@@ -238,12 +163,5 @@ mod tests {
                 && r.skip_static_islands
                 && r.broad_phase
         );
-    }
-
-    #[test]
-    fn solver_options_follow_the_parameters() {
-        let s = SolverParams { tolerance: 1e-8, pgs_warmup: 0, time_limit_s: Some(2.0), ..SolverParams::default() };
-        let o = s.options();
-        assert_eq!((o.tol, o.pgs_warmup, o.time_limit, o.newton.max_iter), (1e-8, 0, Some(2.0), 100));
     }
 }

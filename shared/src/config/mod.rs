@@ -12,16 +12,19 @@
 mod fidelity;
 mod machine;
 mod material;
+mod point;
 mod range;
+mod solver;
 mod tuft;
 
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use fidelity::{Fidelity, Reductions, SolverParams};
+pub use fidelity::{Fidelity, Reductions};
 pub use machine::{Machine, GAUGE_RANGE, SPEED_RANGE};
 pub use material::{Material, MaterialPreset, MaterialProps};
+pub use point::Point;
 pub use range::{found as range_found, Range};
 pub use tuft::TuftParams;
 
@@ -38,8 +41,10 @@ pub struct CaseConfig {
     pub material: Material,
     /// The virtual tuft generator.
     pub tuft: TuftParams,
-    /// The LCP solver.
-    pub solver: SolverParams,
+    /// The LCP solver (`[solver]`: its tolerance, method, Newton iterations, PGS warm-up and time
+    /// limit; the rest of the solver's options at their defaults).
+    #[serde(with = "solver")]
+    pub solver: crate::lcp::SolveOptions,
     /// The fidelity knobs (sub-steps, friction directions, margins, scene reductions).
     pub fidelity: Fidelity,
 }
@@ -95,7 +100,7 @@ impl CaseConfig {
 
     /// Reads (at most [`MAX_FILE_BYTES`]) and validates a TOML file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = crate::textfile::read(path, MAX_FILE_BYTES)
+        let text = crate::files::read_text(path, MAX_FILE_BYTES)
             .map_err(|e| ConfigError::Io { file: path.to_path_buf(), message: e.to_string() })?;
         Self::from_toml_str(&text, path)
     }
@@ -105,7 +110,7 @@ impl CaseConfig {
         self.machine.validate()?;
         self.material.validate()?;
         self.tuft.validate()?;
-        self.solver.validate()?;
+        solver::validate(&self.solver)?;
         self.fidelity.validate()
     }
 }
@@ -119,7 +124,7 @@ pub fn ranges() -> Vec<Range> {
     let mut all: Vec<Range> = machine::FIELDS.iter().map(|f| f.0).collect();
     all.extend(material::FIELDS.iter().map(|f| f.0));
     all.extend(tuft::FIELDS.iter().map(|f| f.0));
-    all.extend(fidelity::SOLVER_FIELDS.iter().map(|f| f.0));
+    all.extend(solver::FIELDS.iter().map(|f| f.0));
     all.extend(fidelity::FIDELITY_FIELDS.iter().map(|f| f.0));
     // A field read several times (the box's three sides) is one row.
     all.dedup();

@@ -25,20 +25,6 @@ fn io_error<'a>(path: &'a Path, action: &'static str) -> impl FnOnce(std::io::Er
     move |source| JournalError::Io { file: path.to_path_buf(), action, source }
 }
 
-/// Makes a new directory entry durable: syncs the folder holding `path` (best effort on
-/// platforms where a folder cannot be opened).
-pub(crate) fn sync_parent(path: &Path) -> std::io::Result<()> {
-    let parent = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    match File::open(parent) {
-        Ok(dir) => dir.sync_all(),
-        Err(_) if cfg!(not(unix)) => Ok(()),
-        Err(e) => Err(e),
-    }
-}
-
 impl<T: Serialize + DeserializeOwned> Journal<T> {
     /// Opens the journal at `path`, creating it (and only the file, not its folder) when absent.
     /// Returns it positioned after the last good record, with the replay of every complete
@@ -62,7 +48,7 @@ impl<T: Serialize + DeserializeOwned> Journal<T> {
             file.sync_data().map_err(io_error(path, "sync"))?;
         }
         if !existed {
-            sync_parent(path).map_err(io_error(path, "sync the folder of"))?;
+            crate::files::sync_parent(path).map_err(io_error(path, "sync the folder of"))?;
         }
         let len = replay.good_bytes.max(MAGIC.len() as u64);
         Ok((Self { file, path: path.to_path_buf(), len, _records: PhantomData }, replay))

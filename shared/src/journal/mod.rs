@@ -23,7 +23,6 @@ mod scan;
 use std::path::PathBuf;
 
 pub use crc32::crc32;
-pub(crate) use file::sync_parent;
 pub use file::Journal;
 pub use scan::{Replay, TailProblem};
 

@@ -4,10 +4,9 @@
 //! problem types ([`Lcp`], [`Matrix`]), readers for the Siconos and Matrix Market formats
 //! ([`io`]), three methods — Fischer–Burmeister semismooth Newton ([`fb_newton`]), Lemke's
 //! complementary pivoting ([`lemke`]) and projected Gauss–Seidel ([`pgs`]) — the solve policy that
-//! combines them ([`policy`]), and a seeded generator of friction LCPs ([`generator`]).
+//! combines them ([`policy`]). Its tests and benchmarks use `sim::synthetic`'s friction LCPs.
 
 pub mod fb_newton;
-pub mod generator;
 pub mod io;
 pub mod lemke;
 mod linsolve;

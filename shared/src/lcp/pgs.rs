@@ -1,7 +1,8 @@
-//! Projected Gauss–Seidel, scalar or by blocks: the baseline of the benchmarks.
+//! Projected Gauss–Seidel, scalar or by blocks, on any [`BlockOperator`]: an assembled LCP, or a
+//! form of it that never builds the matrix (the scene's contacts).
 //!
-//! w = M z + q is kept up to date by column updates (`w += Δz_j M[:, j]`), so one sweep costs one
-//! pass over M's stored entries whatever the storage. A scalar block updates
+//! On an assembled LCP, w = M z + q is kept up to date by column updates (`w += Δz_j M[:, j]`),
+//! so one sweep costs one pass over M's stored entries whatever the storage. A scalar block updates
 //! z_i ← max(0, z_i − ω w_i / M_ii) and needs M_ii > 0. A larger block (one friction contact
 //! `[p_n, β, γ]`, whose γ row has a zero diagonal) is solved exactly as a small LCP with Lemke,
 //! the others held fixed: the non-smooth block Gauss–Seidel of Siconos (NSGS) on the LCP form.
@@ -37,6 +38,13 @@ pub struct PgsParams {
     pub min_contraction: Option<Real>,
 }
 
+impl PgsParams {
+    /// The defaults with these four set.
+    pub fn with(tol: Real, max_sweeps: usize, min_contraction: Option<Real>, time_limit: Option<Real>) -> Self {
+        Self { tol, max_sweeps, min_contraction, time_limit, ..Self::default() }
+    }
+}
+
 /// Sweeps over which the contraction rate of `min_contraction` is averaged.
 pub const CONTRACTION_WINDOW: usize = 5;
 
@@ -59,36 +67,148 @@ pub struct PgsOutcome {
     pub z: Vec<Real>,
 }
 
-/// Runs PGS from `z0`.
-pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
-    let start = Instant::now();
-    let n = lcp.n();
-    let scale = lcp.error_scale();
-    // A partition that does not cover 0..n exactly (the field is public) is ignored.
-    let sizes: Vec<usize> =
-        lcp.blocks.clone().filter(|b| b.iter().sum::<usize>() == n && !b.contains(&0)).unwrap_or_else(|| vec![1; n]);
-    let mut offsets = Vec::with_capacity(sizes.len());
-    let mut at = 0;
-    for &s in &sizes {
-        offsets.push(at);
-        at += s;
+/// What block PGS needs of a problem, whatever holds it: an assembled [`Lcp`] ([`Assembled`]), or
+/// a form that never builds the matrix (the scene's contacts, `sim::contact_pgs`). The blocks
+/// partition the unknowns in order; the operator keeps whatever state makes `w` cheap (w itself,
+/// or the bodies' velocities) and updates it when a block's z changes.
+pub trait BlockOperator {
+    /// The number of unknowns.
+    fn n(&self) -> usize;
+    /// The number of blocks.
+    fn blocks(&self) -> usize;
+    /// Block `i`'s first unknown and size.
+    fn block(&self, i: usize) -> (usize, usize);
+    /// Block `i`'s own matrix M_bb (a block of more than one unknown).
+    fn block_matrix(&self, i: usize) -> &Matrix;
+    /// M_ii of a block of one unknown.
+    fn diagonal(&self, i: usize) -> Real;
+    /// Block `i`'s w at `z`, from the state, into `out` (its size).
+    fn block_w(&self, i: usize, z: &[Real], out: &mut [Real]);
+    /// Sets block `i` of `z` to `new` and updates the state.
+    fn set_block(&mut self, i: usize, z: &mut [Real], new: &[Real]);
+    /// Recomputes the state from `z` from scratch (against rounding drift).
+    fn refresh(&mut self, z: &[Real]);
+    /// The whole w at `z`, from the state.
+    fn w(&self, z: &[Real], out: &mut [Real]);
+    /// ‖q‖₂ floored at 1, the error's denominator.
+    fn scale(&self) -> Real;
+}
+
+/// An assembled LCP as a [`BlockOperator`]: blocks from its partition (scalar ones otherwise), w
+/// kept up to date by column updates (`w += Δz_j M[:, j]`).
+pub struct Assembled<'a> {
+    lcp: &'a Lcp,
+    blocks: Vec<(usize, usize)>,
+    diag: Vec<Real>,
+    /// The multi-unknown blocks' local matrices, extracted once.
+    local: Vec<Option<Matrix>>,
+    w: Vec<Real>,
+}
+
+impl<'a> Assembled<'a> {
+    /// The operator of `lcp` (a partition that does not cover 0..n exactly is ignored: the field
+    /// is public).
+    pub fn new(lcp: &'a Lcp) -> Self {
+        let n = lcp.n();
+        let sizes: Vec<usize> = lcp
+            .blocks
+            .clone()
+            .filter(|b| b.iter().sum::<usize>() == n && !b.contains(&0))
+            .unwrap_or_else(|| vec![1; n]);
+        let mut blocks = Vec::with_capacity(sizes.len());
+        let mut at = 0;
+        for &s in &sizes {
+            blocks.push((at, s));
+            at += s;
+        }
+        let local = blocks.iter().map(|&(o, s)| (s > 1).then(|| local_block(&lcp.m, o, s))).collect();
+        Self { lcp, blocks, diag: lcp.m.diagonal(), local, w: vec![0.0; n] }
     }
-    let diag = lcp.m.diagonal();
-    // Local matrices of the multi-unknown blocks, extracted once.
-    let local: Vec<Option<Lcp>> =
-        sizes.iter().zip(&offsets).map(|(&s, &o)| (s > 1).then(|| local_block(&lcp.m, o, s))).collect();
+}
+
+impl BlockOperator for Assembled<'_> {
+    fn n(&self) -> usize {
+        self.lcp.n()
+    }
+    fn blocks(&self) -> usize {
+        self.blocks.len()
+    }
+    fn block(&self, i: usize) -> (usize, usize) {
+        self.blocks[i]
+    }
+    fn block_matrix(&self, i: usize) -> &Matrix {
+        self.local[i].as_ref().unwrap_or(&self.lcp.m)
+    }
+    fn diagonal(&self, i: usize) -> Real {
+        self.diag[self.blocks[i].0]
+    }
+    fn block_w(&self, i: usize, _z: &[Real], out: &mut [Real]) {
+        let (o, s) = self.blocks[i];
+        out.copy_from_slice(&self.w[o..o + s]);
+    }
+    fn set_block(&mut self, i: usize, z: &mut [Real], new: &[Real]) {
+        let o = self.blocks[i].0;
+        for (j, &v) in new.iter().enumerate() {
+            let dz = v - z[o + j];
+            if dz != 0.0 {
+                z[o + j] = v;
+                self.lcp.m.axpy_col(o + j, dz, &mut self.w);
+            }
+        }
+    }
+    fn refresh(&mut self, z: &[Real]) {
+        self.lcp.w(z, &mut self.w);
+    }
+    fn w(&self, _z: &[Real], out: &mut [Real]) {
+        out.copy_from_slice(&self.w);
+    }
+    fn scale(&self) -> Real {
+        self.lcp.error_scale()
+    }
+}
+
+/// What a PGS run needs besides its operator: the buffers of its sweeps and of its blocks'
+/// Lemke solves, kept so that a run in grown buffers allocates only its answer.
+#[derive(Clone, Debug, Default)]
+pub struct Scratch {
+    w: Vec<Real>,
+    wb: Vec<Real>,
+    local_q: Vec<Real>,
+    lemke: lemke::Workspace,
+}
+
+/// Runs PGS on `lcp` from `z0`.
+pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
+    solve_operator(&mut Assembled::new(lcp), &mut Scratch::default(), z0, p)
+}
+
+/// Runs block PGS on `op` from `z0` (cut or padded with zeros to `op.n()`). A scalar block updates
+/// z_i ← max(0, z_i − ω w_i / M_ii) and needs M_ii > 0; a larger one is solved exactly as a small
+/// LCP with Lemke, the others held fixed; a block already solved to a tenth of the tolerance's
+/// share is skipped. The returned error is computed afresh from the returned z.
+pub fn solve_operator(op: &mut dyn BlockOperator, scratch: &mut Scratch, z0: &[Real], p: &PgsParams) -> PgsOutcome {
+    let start = Instant::now();
+    let n = op.n();
+    let scale = op.scale();
     let mut z: Vec<Real> = z0.iter().map(|&v| if v.is_finite() { v.max(0.0) } else { 0.0 }).collect();
-    let mut w = vec![0.0; n];
-    lcp.w(&z, &mut w);
-    if sizes.iter().zip(&offsets).any(|(&s, &o)| s == 1 && (diag[o].is_nan() || diag[o] <= 0.0)) {
-        let error = natural_map_error(&z, &w, scale);
+    z.resize(n, 0.0);
+    let Scratch { w, wb, local_q, lemke: ws } = scratch;
+    w.clear();
+    w.resize(n, 0.0);
+    op.refresh(&z);
+    op.w(&z, w);
+    let inapplicable = (0..op.blocks()).any(|i| {
+        let d = op.diagonal(i);
+        op.block(i).1 == 1 && (d.is_nan() || d <= 0.0)
+    });
+    if inapplicable {
+        let error = natural_map_error(&z, w, scale);
         return PgsOutcome { termination: Termination::Inapplicable, sweeps: 0, error, z };
     }
     let lemke_params = LemkeParams::default();
     // Scratch of the block solves, reused across blocks and sweeps.
     let skip_tol = 0.1 * p.tol * scale / (n.max(1) as Real).sqrt();
-    let (mut ws, mut local_q) = (lemke::Workspace::default(), Vec::new());
-    let mut error = natural_map_error(&z, &w, scale);
+    let mut error = natural_map_error(&z, w, scale);
     let mut history = [error; CONTRACTION_WINDOW];
     let mut sweeps = 0;
     let termination = loop {
@@ -109,65 +229,58 @@ pub fn solve(lcp: &Lcp, z0: &[Real], p: &PgsParams) -> PgsOutcome {
             }
             history[sweeps % CONTRACTION_WINDOW] = error;
         }
-        for ((&s, &o), loc) in sizes.iter().zip(&offsets).zip(&local) {
-            match loc {
-                None => {
-                    let new = (z[o] - p.omega * w[o] / diag[o]).max(0.0);
-                    let dz = new - z[o];
-                    if dz != 0.0 {
-                        z[o] = new;
-                        lcp.m.axpy_col(o, dz, &mut w);
-                    }
-                }
-                Some(block) => {
-                    // A block that already solves its local LCP (to a share of the tolerance so
-                    // small that all blocks together stay below a tenth of it) is left as it is.
-                    let solved = (o..o + s).all(|i| (z[i] - (z[i] - w[i]).max(0.0)).abs() <= skip_tol);
-                    if solved {
-                        continue;
-                    }
-                    // Local LCP(M_bb, r) with r = w_b − M_bb z_b.
-                    local_q.clear();
-                    local_q
-                        .extend((0..s).map(|i| w[o + i] - (0..s).map(|j| block.m.get(i, j) * z[o + j]).sum::<Real>()));
-                    let (termination, _) = lemke::solve_with(&block.m, &local_q, &lemke_params, &mut ws);
-                    if termination == Termination::Converged {
-                        for (j, &v) in ws.z.iter().enumerate() {
-                            let dz = v - z[o + j];
-                            if dz != 0.0 {
-                                z[o + j] = v;
-                                lcp.m.axpy_col(o + j, dz, &mut w);
-                            }
-                        }
-                    }
-                }
+        for i in 0..op.blocks() {
+            let (o, s) = op.block(i);
+            wb.clear();
+            wb.resize(s, 0.0);
+            op.block_w(i, &z, wb);
+            if s == 1 {
+                let new = (z[o] - p.omega * wb[0] / op.diagonal(i)).max(0.0);
+                op.set_block(i, &mut z, &[new]);
+                continue;
+            }
+            // A block that already solves its local LCP (to a share of the tolerance so small
+            // that all blocks together stay below a tenth of it) is left as it is.
+            let zb = &z[o..o + s];
+            if zb.iter().zip(wb.iter()).all(|(&zi, &wi)| (zi - (zi - wi).max(0.0)).abs() <= skip_tol) {
+                continue;
+            }
+            // Local LCP(M_bb, r) with r = w_b − M_bb z_b.
+            let m = op.block_matrix(i);
+            local_q.clear();
+            local_q.extend((0..s).map(|i| wb[i] - (0..s).map(|j| m.get(i, j) * zb[j]).sum::<Real>()));
+            let (termination, _) = lemke::solve_with(m, local_q, &lemke_params, ws);
+            if termination == Termination::Converged {
+                op.set_block(i, &mut z, &ws.z);
             }
         }
         sweeps += 1;
         if sweeps % p.refresh.max(1) == 0 {
-            lcp.w(&z, &mut w);
+            op.refresh(&z);
         }
-        error = natural_map_error(&z, &w, scale);
+        op.w(&z, w);
+        error = natural_map_error(&z, w, scale);
         if !error.is_finite() {
             break Termination::Diverged;
         }
     };
     // Report the error of the returned z computed afresh.
-    let error = lcp.error(&z);
+    op.refresh(&z);
+    op.w(&z, w);
+    let error = natural_map_error(&z, w, scale);
     let termination =
         if termination == Termination::Converged && error > p.tol { Termination::Stagnated } else { termination };
     PgsOutcome { termination, sweeps, error, z }
 }
 
-fn local_block(m: &Matrix, o: usize, s: usize) -> Lcp {
+fn local_block(m: &Matrix, o: usize, s: usize) -> Matrix {
     let mut d = DenseMatrix::zeros(s, s);
     for i in 0..s {
         for j in 0..s {
             d.set(i, j, m.get(o + i, o + j));
         }
     }
-    // Shape is square and finite by construction (M is validated).
-    Lcp::new(Matrix::Dense(d), vec![0.0; s]).unwrap_or_else(|_| unreachable!())
+    Matrix::Dense(d)
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::lcp::fb_newton::{FbNewton, NewtonOutcome, NewtonParams};
 use crate::lcp::lemke::{self, LemkeParams};
-use crate::lcp::pgs::{self, PgsParams};
+use crate::lcp::pgs::{self, BlockOperator, PgsParams};
 use crate::lcp::problem::Lcp;
 use crate::lcp::report::{MethodUsed, SolveReport, Stage, Status, Termination};
 use crate::lcp::Real;
@@ -38,36 +38,72 @@ pub enum Method {
     Pgs,
 }
 
-/// Options of a solve. `Default` is the policy at the paper's tolerance.
+/// The PGS warm-up of `auto`, before Newton.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Warmup {
+    /// None: Newton first (SOLVER.md's policy, literally).
+    Off,
+    /// PGS runs to the tolerance, to divergence or to `max_sweeps` sweeps, then Newton and the
+    /// other fall-backs. On scene LCPs (≈ 5000 unknowns, a tuft's contact network) one FB Newton
+    /// iteration costs as much as hundreds of PGS sweeps (a sparse LU with heavy fill), so PGS to
+    /// the tolerance is the fast path (`docs/decisions.md`).
+    ToTolerance {
+        /// Sweeps at most.
+        max_sweeps: usize,
+    },
+    /// PGS goes on while its error falls by at least `factor` a sweep (averaged over 5 sweeps),
+    /// at most `max_sweeps`, then Newton takes over where PGS is slow.
+    WhileContracting {
+        /// Sweeps at most.
+        max_sweeps: usize,
+        /// The contraction factor, in (0, 1).
+        factor: Real,
+    },
+}
+
+impl Warmup {
+    /// The warm-up for LCPs in general (`tuftsweep lcp`, the criterion benchmarks): PGS while it
+    /// contracts by 0.95 a sweep, 200 sweeps at most. On the synthetic friction set it brings
+    /// Newton within its quadratic range (1–4 iterations), and on problems PGS cannot solve (the
+    /// non-symmetric ones of the Siconos set) it hands over at once; a case's LCPs run PGS to the
+    /// tolerance instead (the default, `docs/decisions.md`).
+    pub const GENERAL: Warmup = Warmup::WhileContracting { max_sweeps: 200, factor: 0.95 };
+
+    /// Sweeps at most (0 when off).
+    pub fn max_sweeps(self) -> usize {
+        match self {
+            Warmup::Off => 0,
+            Warmup::ToTolerance { max_sweeps } | Warmup::WhileContracting { max_sweeps, .. } => max_sweeps,
+        }
+    }
+}
+
+/// Options of a solve: the one set of the solver's knobs, for a case's LCPs (`[solver]` of a
+/// configuration reads into it) and for `tuftsweep lcp`. `Default` is the documented default of
+/// every knob (a test asserts it).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolveOptions {
     /// The method [auto].
     pub method: Method,
-    /// Natural-map error tolerance [1e-5].
+    /// Natural-map error tolerance of the answer, and of every stage [1e-5, the paper's].
     pub tol: Real,
-    /// FB Newton's parameters (its `tol` is overridden by `tol`).
-    pub newton: NewtonParams,
-    /// Outer proximal steps at most [12]; ε starts at 1e-2 · max|M_ij| and falls by 10 per step.
+    /// Wall-time limit of the whole solve, seconds; each stage gets what is left [none].
+    pub time_limit: Option<Real>,
+    /// `auto` only: the PGS warm-up [PGS to the tolerance, 10 000 sweeps at most].
+    pub warmup: Warmup,
+    /// FB Newton iterations at most, per Newton stage [100].
+    pub newton_iterations: usize,
+    /// `auto` only: outer proximal steps at most [12]; ε starts at 1e-2 · max|M_ij| and falls by
+    /// 10 per step.
     pub proximal_steps: usize,
-    /// Newton iterations at most over all proximal steps [60]: past that, Lemke is cheaper.
+    /// `auto` only: Newton iterations at most over all proximal steps [60]: past that, Lemke is
+    /// cheaper.
     pub proximal_iterations: usize,
-    /// Lemke's parameters.
-    pub lemke: LemkeParams,
-    /// PGS's parameters (its `tol` is overridden by `tol`).
-    pub pgs: PgsParams,
-    /// `auto` only: (block) PGS sweeps at most before Newton, as its warm start [200]; 0 gives
-    /// the Newton-first policy of SOLVER.md literally. Measured in BENCHMARKS.md: on friction
-    /// LCPs it brings Newton within its quadratic range, so Newton then takes 1–4 iterations.
-    pub pgs_warmup: usize,
-    /// `auto` only: the warm-up hands over to Newton as soon as PGS's error falls by less than
-    /// this factor per sweep (averaged over 5 sweeps) [0.95]: PGS goes on while it converges
-    /// fast, Newton takes over where it is slow.
-    pub pgs_warmup_contraction: Real,
     /// `auto` only: PGS sweeps at most of the fall-back run between proximal Newton and Lemke
     /// [2000]; 0 skips it.
     pub pgs_fallback: usize,
-    /// Wall-time limit of the whole solve, seconds; each stage gets what is left [none].
-    pub time_limit: Option<Real>,
+    /// `pgs` alone: sweeps at most [10 000].
+    pub pgs_sweeps: usize,
 }
 
 impl Default for SolveOptions {
@@ -75,17 +111,57 @@ impl Default for SolveOptions {
         Self {
             method: Method::Auto,
             tol: 1e-5,
-            newton: NewtonParams::default(),
+            time_limit: None,
+            warmup: Warmup::ToTolerance { max_sweeps: 10_000 },
+            newton_iterations: 100,
             proximal_steps: 12,
             proximal_iterations: 60,
-            lemke: LemkeParams::default(),
-            pgs: PgsParams::default(),
-            pgs_warmup: 200,
-            pgs_warmup_contraction: 0.95,
             pgs_fallback: 2000,
-            time_limit: None,
+            pgs_sweeps: 10_000,
         }
     }
+}
+
+/// Solves a problem given first as a block operator, whose matrix `assemble` builds only if it is
+/// needed: when `auto` starts with PGS to the tolerance, PGS runs on `op` (in `scratch`), and only
+/// if it falls short is the matrix built and the policy run on it from PGS's point, PGS's stage
+/// first in the report; otherwise the matrix is built at once. `op` and `assemble` must describe
+/// the same LCP.
+pub fn solve_operator(
+    op: &mut dyn BlockOperator,
+    scratch: &mut pgs::Scratch,
+    assemble: &mut dyn FnMut() -> Lcp,
+    z0: &[Real],
+    opts: &SolveOptions,
+) -> SolveReport {
+    let Warmup::ToTolerance { max_sweeps } = opts.warmup else {
+        return solve_warm(&assemble(), z0, opts);
+    };
+    if opts.method != Method::Auto || max_sweeps == 0 {
+        return solve_warm(&assemble(), z0, opts);
+    }
+    let start = Instant::now();
+    let out = pgs::solve_operator(op, scratch, z0, &PgsParams::with(opts.tol, max_sweeps, None, opts.time_limit));
+    let seconds = start.elapsed().as_secs_f64();
+    let converged = out.error <= opts.tol;
+    let termination = if converged { Termination::Converged } else { Termination::MaxIterations };
+    let stage = Stage { method: MethodUsed::Pgs, iterations: out.sweeps, termination, error: out.error, seconds };
+    if converged {
+        return SolveReport {
+            n: out.z.len(),
+            status: Status::Converged,
+            error: out.error,
+            tol: opts.tol,
+            method: MethodUsed::Pgs,
+            iterations: out.sweeps,
+            stages: vec![stage],
+            seconds,
+            z: out.z,
+        };
+    }
+    let mut r = solve_warm(&assemble(), &out.z, opts);
+    r.stages.insert(0, stage);
+    r
 }
 
 /// Solves from z = 0.
@@ -109,7 +185,7 @@ pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
             run.lemke();
         }
         Method::Pgs => {
-            run.pgs(z0, opts.pgs.max_sweeps, None);
+            run.pgs(z0, opts.pgs_sweeps, None);
         }
         Method::Auto => run.auto(z0),
     }
@@ -151,17 +227,16 @@ impl Run<'_> {
     }
 
     fn newton_params(&self) -> NewtonParams {
-        NewtonParams { tol: self.opts.tol, time_limit: self.remaining(self.opts.newton.time_limit), ..self.opts.newton }
+        NewtonParams {
+            tol: self.opts.tol,
+            max_iter: self.opts.newton_iterations,
+            time_limit: self.remaining(None),
+            ..NewtonParams::default()
+        }
     }
 
     fn pgs(&mut self, z0: &[Real], max_sweeps: usize, min_contraction: Option<Real>) -> (Termination, Vec<Real>) {
-        let p = PgsParams {
-            tol: self.opts.tol,
-            max_sweeps,
-            min_contraction: min_contraction.or(self.opts.pgs.min_contraction),
-            time_limit: self.remaining(self.opts.pgs.time_limit),
-            ..self.opts.pgs
-        };
+        let p = PgsParams::with(self.opts.tol, max_sweeps, min_contraction, self.remaining(None));
         let t = Instant::now();
         let out = pgs::solve(self.lcp, z0, &p);
         self.record(MethodUsed::Pgs, out.sweeps, out.termination, t, out.z.clone());
@@ -208,7 +283,7 @@ impl Run<'_> {
 
     fn lemke(&mut self) -> (Termination, Vec<Real>) {
         let t = Instant::now();
-        let p = LemkeParams { time_limit: self.remaining(self.opts.lemke.time_limit), ..self.opts.lemke };
+        let p = LemkeParams { time_limit: self.remaining(None), ..LemkeParams::default() };
         let out = lemke::solve(self.lcp, &p);
         self.record(MethodUsed::Lemke, out.pivots, out.termination, t, out.z.clone());
         (out.termination, out.z)
@@ -217,8 +292,12 @@ impl Run<'_> {
     fn auto(&mut self, z0: &[Real]) {
         let lcp = self.lcp;
         let warm;
-        let z0 = if self.opts.pgs_warmup > 0 {
-            warm = self.pgs(z0, self.opts.pgs_warmup, Some(self.opts.pgs_warmup_contraction)).1;
+        let contraction = match self.opts.warmup {
+            Warmup::WhileContracting { factor, .. } => Some(factor),
+            _ => None,
+        };
+        let z0 = if self.opts.warmup.max_sweeps() > 0 {
+            warm = self.pgs(z0, self.opts.warmup.max_sweeps(), contraction).1;
             if self.converged() {
                 return;
             }
@@ -253,7 +332,7 @@ impl Run<'_> {
             }
             let p = NewtonParams {
                 tol: (0.1 * outer_error).max(0.1 * self.opts.tol),
-                max_iter: budget.min(self.opts.newton.max_iter),
+                max_iter: budget.min(self.opts.newton_iterations),
                 ..self.newton_params()
             };
             let start = anchor.clone();

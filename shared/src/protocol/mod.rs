@@ -3,7 +3,7 @@
 //! - `wire` — the `#[repr(C)]` zero-copy payloads: a worker's [`WorkerRequest`] (hello, or the
 //!   outcomes of its last assignment, which is also "ready for the next"), the coordinator's
 //!   [`CoordinatorResponse`] (a [`TaskBatch`] of up to [`MAX_BATCH`] [`CaseTask`]s, no more
-//!   work, or rejected), and their conversions from `sim` types;
+//!   work, or rejected); an outcome is `sim`'s [`crate::sim::CaseSummary`] as it is;
 //! - `services` — the run's iceoryx2 configuration (a prefix unique to the run), the services
 //!   with limits sized from the worker count, and the cleanup of dead processes' resources.
 //!
@@ -26,11 +26,13 @@ pub use services::{
     Ipc, Limits, ProtocolError, RunId,
 };
 pub use wire::{
-    reason_code, reason_from_code, CaseOutcome, CaseStatus, CaseTask, CoordinatorResponse, FailureText, OutcomeBatch,
-    RejectReason, RequestKind, ResponseKind, TaskBatch, WorkerRequest, FAILURE_CAPACITY, MAX_BATCH,
+    CaseTask, CoordinatorResponse, OutcomeBatch, RejectReason, RequestKind, ResponseKind, TaskBatch, WorkerRequest,
+    MAX_BATCH,
 };
 
 /// The version of this protocol; the coordinator rejects a worker whose hello carries another.
 /// Version 2: assignments and outcomes travel in batches ([`TaskBatch`], [`OutcomeBatch`]).
 /// Version 3: an outcome carries the grip and card errors and the invariants it broke.
-pub const PROTOCOL_VERSION: u32 = 3;
+/// Version 4: an outcome is a `sim::CaseSummary` (all the solver's statistics and invariants, the
+/// broken ones as flags).
+pub const PROTOCOL_VERSION: u32 = 4;

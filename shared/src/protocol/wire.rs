@@ -9,10 +9,9 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-use crate::sim::{CaseResult, Reason};
-
-/// Bytes of a failure message that travel; longer messages are truncated at a char boundary.
-pub const FAILURE_CAPACITY: usize = 480;
+use crate::config::Point;
+use crate::sim::stats::{Broken, Invariants, SolverStats};
+use crate::sim::summary::{CaseSummary, FailureText};
 
 /// Cases in one assignment, and outcomes in one request, at most. Batches let cases that need
 /// no dynamics (microseconds each) share one journal `fsync` (milliseconds); a case that needs
@@ -36,57 +35,34 @@ pub struct CaseTask {
     /// Failed attempts before this one (0 on the first run; a case lost with its worker keeps
     /// its count).
     pub attempt: u32,
-    /// Taker-in speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
+    /// The point's speed and gauge.
+    pub at: Point,
 }
 
-/// A UTF-8 message of at most [`FAILURE_CAPACITY`] bytes.
-#[repr(C)]
-#[derive(Clone, Copy, ZeroCopySend)]
-#[type_name("tuftsweep::FailureText")]
-pub struct FailureText {
-    len: u32,
-    bytes: [u8; FAILURE_CAPACITY],
-}
-
-impl FailureText {
-    /// `text`, truncated to the capacity at a char boundary.
-    pub fn new(text: &str) -> Self {
-        let mut end = text.len().min(FAILURE_CAPACITY);
-        while !text.is_char_boundary(end) {
-            end -= 1;
+/// Marks types of `sim` that travel as they are as `ZeroCopySend`, with a fixed type name (part
+/// of the service's identity): `#[repr(C)]` or `#[repr(transparent)]` plain data of numbers,
+/// booleans and fixed arrays, no pointers (the derive cannot be used on types outside this
+/// module without making `sim` depend on iceoryx2).
+macro_rules! zero_copy {
+    ($($t:ty => $name:literal),* $(,)?) => {$(
+        // SAFETY: the type is plain `#[repr(C)]`/`#[repr(transparent)]` data without pointers or
+        // references, the same layout in the coordinator and its workers (one build).
+        unsafe impl iceoryx2::prelude::ZeroCopySend for $t {
+            unsafe fn type_name() -> &'static str {
+                $name
+            }
         }
-        let mut bytes = [0u8; FAILURE_CAPACITY];
-        bytes[..end].copy_from_slice(&text.as_bytes()[..end]);
-        Self { len: end as u32, bytes }
-    }
-
-    /// The message (empty if what arrived is not UTF-8 or claims more than the capacity).
-    pub fn as_str(&self) -> &str {
-        let len = (self.len as usize).min(FAILURE_CAPACITY);
-        std::str::from_utf8(&self.bytes[..len]).unwrap_or("")
-    }
+    )*};
 }
 
-impl Default for FailureText {
-    fn default() -> Self {
-        Self::new("")
-    }
-}
-
-impl std::fmt::Debug for FailureText {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        std::fmt::Debug::fmt(self.as_str(), f)
-    }
-}
-
-impl PartialEq for FailureText {
-    fn eq(&self, other: &Self) -> bool {
-        self.as_str() == other.as_str()
-    }
-}
+zero_copy!(
+    Point => "tuftsweep::Point",
+    FailureText => "tuftsweep::FailureText",
+    SolverStats => "tuftsweep::SolverStats",
+    Invariants => "tuftsweep::Invariants",
+    Broken => "tuftsweep::Broken",
+    CaseSummary => "tuftsweep::CaseSummary",
+);
 
 /// Defines a fixed-capacity batch payload of `$item`s (at most [`MAX_BATCH`]), with its
 /// constructor from a slice and its view as a slice; `Debug` and `PartialEq` see only the used
@@ -150,138 +126,9 @@ batch!(
 batch!(
     /// The outcomes of one assignment, in its order.
     OutcomeBatch,
-    CaseOutcome,
+    CaseSummary,
     "tuftsweep::OutcomeBatch"
 );
-
-/// How a case ended on its worker.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum CaseStatus {
-    /// The case ran; its result is in the outcome (solver non-convergence included).
-    Done,
-    /// The case panicked, returned an error, or produced non-finite values.
-    Failed,
-}
-
-impl CaseStatus {
-    fn code(self) -> u32 {
-        match self {
-            CaseStatus::Done => 1,
-            CaseStatus::Failed => 2,
-        }
-    }
-}
-
-/// The code of a [`Reason`] on the wire.
-pub fn reason_code(r: Reason) -> u32 {
-    match r {
-        Reason::BelowGauge => 1,
-        Reason::NoCardingLength => 2,
-        Reason::AllColumns => 3,
-        Reason::NoFibreGripped => 4,
-    }
-}
-
-/// The [`Reason`] of a code, `None` for 0 (a failed case) or an unknown code.
-pub fn reason_from_code(code: u32) -> Option<Reason> {
-    match code {
-        1 => Some(Reason::BelowGauge),
-        2 => Some(Reason::NoCardingLength),
-        3 => Some(Reason::AllColumns),
-        4 => Some(Reason::NoFibreGripped),
-        _ => None,
-    }
-}
-
-/// What a case gave: W and the solver's statistics, or why it failed.
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("tuftsweep::CaseOutcome")]
-pub struct CaseOutcome {
-    /// The case key.
-    pub key: u64,
-    /// Weight percentage of the carded tuftlet, % (0 when failed).
-    pub w_percent: f64,
-    /// Wall time of the case on the worker (tuft generation excluded), s.
-    pub seconds: f64,
-    /// LCP solves.
-    pub solves: u64,
-    /// FB Newton iterations, summed.
-    pub newton_iterations: u64,
-    /// PGS sweeps, summed.
-    pub pgs_sweeps: u64,
-    /// Solves answered by a fall-back.
-    pub fallbacks: u64,
-    /// Solves that ended not converged or infeasible.
-    pub not_converged: u64,
-    /// Worst natural-map error of a returned answer.
-    pub worst_error: f64,
-    /// Deepest contact overlap, fraction of the fibre diameter.
-    pub penetration: f64,
-    /// Largest distance of a gripped point from the feed's path, mm.
-    pub grip_error: f64,
-    /// Largest distance of a carded point from its tooth's path, mm.
-    pub card_error: f64,
-    /// The status code (see [`CaseOutcome::status`]).
-    pub status: u32,
-    /// The [`Reason`] code (see [`reason_code`]; 0 when failed).
-    pub reason: u32,
-    /// Sub-steps run.
-    pub substeps: u32,
-    /// False when no dynamics was needed.
-    pub carded: bool,
-    /// Why the case failed (empty when done).
-    pub failure: FailureText,
-    /// The invariants a case that ran broke, `; `-separated (empty when they held): the case
-    /// stays done and in W, but is reported.
-    pub broken: FailureText,
-}
-
-impl CaseOutcome {
-    /// The outcome of a case that ran, its invariants judged with the point's tooth tip radius
-    /// `tip_radius` (mm; see [`crate::sim::stats::Invariants::broken`]).
-    pub fn from_result(key: u64, r: &CaseResult, seconds: f64, tip_radius: f64) -> Self {
-        Self {
-            key,
-            w_percent: r.w_percent,
-            seconds,
-            solves: r.solver.solves,
-            newton_iterations: r.solver.newton_iterations,
-            pgs_sweeps: r.solver.pgs_sweeps,
-            fallbacks: r.solver.fallbacks,
-            not_converged: r.solver.not_converged,
-            worst_error: r.solver.worst_error,
-            penetration: r.invariants.penetration,
-            grip_error: r.invariants.grip_position_error,
-            card_error: r.invariants.card_position_error,
-            status: CaseStatus::Done.code(),
-            reason: reason_code(r.reason),
-            substeps: r.substeps,
-            carded: r.carded,
-            failure: FailureText::default(),
-            broken: FailureText::new(&r.invariants.broken(tip_radius)),
-        }
-    }
-
-    /// The outcome of a case that failed with `message`.
-    pub fn failed(key: u64, message: &str) -> Self {
-        Self { key, status: CaseStatus::Failed.code(), failure: FailureText::new(message), ..Self::default() }
-    }
-
-    /// The status, `None` for a code this version does not know.
-    pub fn status(&self) -> Option<CaseStatus> {
-        match self.status {
-            1 => Some(CaseStatus::Done),
-            2 => Some(CaseStatus::Failed),
-            _ => None,
-        }
-    }
-
-    /// True unless the status is [`CaseStatus::Done`].
-    pub fn is_failed(&self) -> bool {
-        self.status() != Some(CaseStatus::Done)
-    }
-}
 
 /// What a worker's request says.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -436,23 +283,8 @@ mod tests {
     use super::*;
 
     #[test]
-    fn failure_text_truncates_at_a_char_boundary() {
-        let long = "é".repeat(FAILURE_CAPACITY); // 2 bytes each
-        let t = FailureText::new(&long);
-        assert_eq!(t.as_str().len(), FAILURE_CAPACITY);
-        let odd = format!("x{long}");
-        let t = FailureText::new(&odd);
-        assert_eq!(t.as_str().len(), FAILURE_CAPACITY - 1, "a split 'é' is dropped, not cut");
-        assert_eq!(FailureText::new("boom").as_str(), "boom");
-    }
-
-    #[test]
     fn codes_round_trip() {
-        for r in [Reason::BelowGauge, Reason::NoCardingLength, Reason::AllColumns, Reason::NoFibreGripped] {
-            assert_eq!(reason_from_code(reason_code(r)), Some(r));
-        }
-        assert_eq!(reason_from_code(0), None);
-        let task = CaseTask { key: 7, point: 1, tuft: 2, layer: 3, attempt: 1, speed_rpm: 700.0, gauge_thou: 8.0 };
+        let task = CaseTask { key: 7, point: 1, tuft: 2, layer: 3, attempt: 1, at: Point::new(700.0, 8.0) };
         let batch = TaskBatch::new(&[task, CaseTask { key: 8, ..task }]).expect("two fit");
         assert_eq!(batch.as_slice().len(), 2);
         for k in [
@@ -472,19 +304,9 @@ mod tests {
         let tasks = vec![CaseTask::default(); MAX_BATCH];
         assert_eq!(TaskBatch::new(&tasks).map(|b| b.as_slice().len()), Some(MAX_BATCH));
         assert!(TaskBatch::new(&vec![CaseTask::default(); MAX_BATCH + 1]).is_none());
-        let mut b = OutcomeBatch::new(&[CaseOutcome::failed(3, "x")]).expect("one fits");
+        let mut b = OutcomeBatch::new(&[CaseSummary::failed(3, "x")]).expect("one fits");
         assert_eq!(b.as_slice()[0].key, 3);
         b.len = MAX_BATCH as u32 + 1;
         assert!(b.as_slice().is_empty(), "a length beyond the capacity reads as empty");
-    }
-
-    #[test]
-    fn a_failed_outcome_carries_its_message_and_no_reason() {
-        let o = CaseOutcome::failed(5, "panicked at 'boom'");
-        assert!(o.is_failed());
-        assert_eq!(o.status(), Some(CaseStatus::Failed));
-        assert_eq!(o.failure.as_str(), "panicked at 'boom'");
-        assert_eq!(reason_from_code(o.reason), None);
-        assert!(CaseOutcome { status: 77, ..o }.is_failed(), "an unknown status is not done");
     }
 }

@@ -7,8 +7,9 @@
 //! (Δν_f = A_f J_c,fᵀ Δz_c, precomputed per contact row as G = A_f rᵀ), and a contact's w is read
 //! off ν when its turn comes. A sweep then costs O(contacts × rows × fibre dofs), and the
 //! sparse matrix (tens of thousands of entries per island) is only built when PGS fails and the
-//! general solver takes over. The iteration is the same as `lcp::pgs` by blocks on the
-//! assembled LCP (same order, same local solves by Lemke, same skip rule); only rounding differs.
+//! general solver takes over. This is a [`BlockOperator`]: `lcp::pgs` runs its sweeps (the same
+//! iteration as on the assembled LCP: same order, same local solves by Lemke, same skip rule;
+//! only rounding differs) and `lcp::policy` decides what follows.
 
 // Rows k, sides s and blocks are indexed together in this kernel: index loops read clearer
 // than zipped iterators here.
@@ -17,21 +18,9 @@
 use nalgebra::DMatrix;
 
 use super::assemble::{ContactRows, FibreTerms};
-use crate::lcp::lemke::{self, LemkeParams};
-use crate::lcp::problem::{natural_map_error, norm2};
+use crate::lcp::pgs::{self, BlockOperator};
+use crate::lcp::problem::norm2;
 use crate::lcp::{DenseMatrix, Matrix};
-
-/// What the matrix-free PGS ended with.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Outcome {
-    /// Per contact of the island (in island order), its block `[p_n, β, γ]`, flattened.
-    pub z: Vec<f64>,
-    /// Natural-map error of `z`, from velocities recomputed from scratch, scaled like
-    /// `Lcp::error_scale` (‖q‖₂ floored at 1).
-    pub error: f64,
-    /// Sweeps run.
-    pub sweeps: usize,
-}
 
 /// One contact's precomputed terms.
 #[derive(Clone, Debug)]
@@ -47,8 +36,9 @@ struct Block {
     g: [usize; 2],
 }
 
-/// What `solve_in` keeps from call to call: its buffers only, so that once they have grown to
-/// the largest island a sub-step's solves allocate nothing. No value carries over.
+/// What an island's operator keeps from island to island: its buffers only, so that once they
+/// have grown to the largest island a sub-step's solves allocate nothing but their answers. No
+/// value carries over.
 #[derive(Clone, Debug, Default)]
 pub struct Workspace {
     /// Per scene fibre, its local index (`usize::MAX` when not in the island).
@@ -64,30 +54,199 @@ pub struct Workspace {
     g: Vec<f64>,
     /// Per block, its own matrix `[W_cc E; μ −Eᵀ 0]`, dense.
     m: Vec<Matrix>,
-    w: Vec<f64>,
+    /// z = 0 and w there, for the error's scale.
     zeros: Vec<f64>,
-    wb: Vec<f64>,
-    local_q: Vec<f64>,
-    lemke: lemke::Workspace,
+    w0: Vec<f64>,
+    /// The PGS run's buffers.
+    pub scratch: pgs::Scratch,
+}
+
+/// The contacts `island` of a sub-step as a [`BlockOperator`]: one block `[p_n, β, γ]` per
+/// contact, the fibres' velocities ν as the state.
+pub struct ContactOperator<'a> {
+    contacts: &'a [ContactRows],
+    island: &'a [usize],
+    f: &'a FibreTerms<'a>,
+    offsets: &'a [f64],
+    fibres: &'a [usize],
+    nu_at: &'a [usize],
+    nu: &'a mut Vec<f64>,
+    blocks: &'a [Block],
+    g: &'a [f64],
+    m: &'a [Matrix],
+    n: usize,
+    scale: f64,
+}
+
+impl<'a> ContactOperator<'a> {
+    /// The operator of the contacts `island` (indices into `contacts`) with the fibres' terms `f`
+    /// and the contacts' normal offsets (gap / h), in the buffers of `ws` (all but its
+    /// `scratch`, which is returned beside it for the PGS run).
+    pub fn new(
+        ws: &'a mut Workspace,
+        contacts: &'a [ContactRows],
+        island: &'a [usize],
+        f: &'a FibreTerms<'a>,
+        offsets: &'a [f64],
+    ) -> (Self, &'a mut pgs::Scratch) {
+        let Workspace { local, fibres, nu_at, nu, blocks, g, m: ms, zeros, w0, scratch } = ws;
+        // Local fibres, their velocity offsets (6 per segment) and free velocities.
+        local.clear();
+        local.resize(f.dynamics.len(), usize::MAX);
+        fibres.clear();
+        nu_at.clear();
+        let mut dofs = 0;
+        for &c in island {
+            for &fib in &contacts[c].fibre {
+                if f.dynamic[fib] && local[fib] == usize::MAX {
+                    local[fib] = fibres.len();
+                    fibres.push(fib);
+                    nu_at.push(dofs);
+                    dofs += f.dynamics[fib].v_free.len();
+                }
+            }
+        }
+        blocks.clear();
+        g.clear();
+        let mut at = 0;
+        for (bi, &c) in island.iter().enumerate() {
+            let ct = &contacts[c];
+            let nd = ct.rows[0].len() - 1;
+            let side = [0, 1].map(|s| (f.dynamic[ct.fibre[s]]).then(|| local[ct.fibre[s]]));
+            let mut g_at = [0; 2];
+            for s in 0..2 {
+                g_at[s] = g.len();
+                if side[s].is_some() {
+                    let a = &f.dynamics[ct.fibre[s]].a;
+                    g.resize(g_at[s] + a.nrows() * ct.rows[s].len(), 0.0);
+                    for (r, out) in ct.rows[s].iter().zip(g[g_at[s]..].chunks_exact_mut(a.nrows())) {
+                        columns_times(a, 6 * ct.segment[s], r, out);
+                    }
+                }
+            }
+            let b = nd + 2;
+            if bi == ms.len() {
+                ms.push(Matrix::Dense(DenseMatrix::zeros(b, b)));
+            }
+            let Matrix::Dense(m) = &mut ms[bi] else { unreachable!("the blocks' matrices are dense") };
+            m.reset(b, b);
+            for k in 0..=nd {
+                for l in 0..=nd {
+                    // Σ over side pairs on one fibre of r_a[k] · G_b[l] at side a's segment.
+                    let mut v = 0.0;
+                    for sa in 0..2 {
+                        for sb in 0..2 {
+                            if side[sa].is_none() || ct.fibre[sa] != ct.fibre[sb] {
+                                continue;
+                            }
+                            let dof = f.dynamics[ct.fibre[sb]].a.nrows();
+                            let (r, x, o) = (&ct.rows[sa][k], &g[g_at[sb] + l * dof..], 6 * ct.segment[sa]);
+                            v += (0..6).map(|i| r[i] * x[o + i]).sum::<f64>();
+                        }
+                    }
+                    m.set(k, l, v);
+                }
+            }
+            for k in 1..=nd {
+                m.set(k, nd + 1, 1.0);
+                m.set(nd + 1, k, -1.0);
+            }
+            m.set(nd + 1, 0, ct.mu);
+            blocks.push(Block { at, nd, side, g: g_at });
+            at += b;
+        }
+        let mut op = Self {
+            contacts,
+            island,
+            f,
+            offsets,
+            fibres,
+            nu_at,
+            nu,
+            blocks,
+            g,
+            m: &ms[..island.len()],
+            n: at,
+            scale: 1.0,
+        };
+        // q = w at z = 0, for the error's scale.
+        zeros.clear();
+        zeros.resize(at, 0.0);
+        w0.clear();
+        w0.resize(at, 0.0);
+        op.refresh(zeros);
+        op.w(zeros, w0);
+        op.scale = norm2(w0).max(1.0);
+        (op, scratch)
+    }
+}
+
+impl BlockOperator for ContactOperator<'_> {
+    fn n(&self) -> usize {
+        self.n
+    }
+    fn blocks(&self) -> usize {
+        self.blocks.len()
+    }
+    fn block(&self, i: usize) -> (usize, usize) {
+        (self.blocks[i].at, self.blocks[i].nd + 2)
+    }
+    fn block_matrix(&self, i: usize) -> &Matrix {
+        &self.m[i]
+    }
+    fn diagonal(&self, i: usize) -> f64 {
+        self.m[i].get(0, 0)
+    }
+    /// w of block `bi` from the velocities ν and the block's own z (γ's and E's terms).
+    fn block_w(&self, bi: usize, z: &[f64], w: &mut [f64]) {
+        let (bl, ct) = (&self.blocks[bi], &self.contacts[self.island[bi]]);
+        for k in 0..=bl.nd {
+            let mut v = 0.0;
+            for s in 0..2 {
+                let vel = match bl.side[s] {
+                    Some(lf) => &self.nu[self.nu_at[lf]..],
+                    None => self.f.dynamics[ct.fibre[s]].v_free.as_slice(),
+                };
+                let (r, o) = (&ct.rows[s][k], 6 * ct.segment[s]);
+                v += r.iter().zip(&vel[o..o + 6]).map(|(a, b)| a * b).sum::<f64>();
+            }
+            w[k] = v + if k == 0 { self.offsets[self.island[bi]] } else { z[bl.at + bl.nd + 1] };
+        }
+        w[bl.nd + 1] = ct.mu * z[bl.at] - (1..=bl.nd).map(|k| z[bl.at + k]).sum::<f64>();
+    }
+    fn set_block(&mut self, i: usize, z: &mut [f64], new: &[f64]) {
+        let bl = &self.blocks[i];
+        let dof = |lf: usize| self.f.dynamics[self.fibres[lf]].v_free.len();
+        add_g(bl, self.g, self.nu_at, &dof, &|k| new[k] - z[bl.at + k], self.nu);
+        z[bl.at..bl.at + bl.nd + 2].copy_from_slice(new);
+    }
+    /// ν from scratch: ν_free + Σ G z.
+    fn refresh(&mut self, z: &[f64]) {
+        self.nu.clear();
+        for &fib in self.fibres {
+            self.nu.extend_from_slice(self.f.dynamics[fib].v_free.as_slice());
+        }
+        let dof = |lf: usize| self.f.dynamics[self.fibres[lf]].v_free.len();
+        for bl in self.blocks {
+            add_g(bl, self.g, self.nu_at, &dof, &|k| z[bl.at + k], self.nu);
+        }
+    }
+    fn w(&self, z: &[f64], w: &mut [f64]) {
+        for (bi, bl) in self.blocks.iter().enumerate() {
+            self.block_w(bi, z, &mut w[bl.at..bl.at + bl.nd + 2]);
+        }
+    }
+    fn scale(&self) -> f64 {
+        self.scale
+    }
 }
 
 /// Solves the LCP of the contacts `island` from `z0` by block PGS to `tol`, at most
-/// `max_sweeps` sweeps, with buffers of its own (see [`solve_in`]).
-pub fn solve(
-    contacts: &[ContactRows],
-    island: &[usize],
-    f: &FibreTerms<'_>,
-    offsets: &[f64],
-    z0: &[f64],
-    tol: f64,
-    max_sweeps: usize,
-) -> Outcome {
-    solve_in(&mut Workspace::default(), contacts, island, f, offsets, z0, tol, max_sweeps)
-}
-
-/// [`solve`] in the buffers of `ws`; the answer does not depend on what `ws` held.
+/// `max_sweeps` sweeps, in the buffers of `ws` (the tests' form of `lcp::pgs::solve_operator` on a
+/// [`ContactOperator`]).
+#[cfg(test)]
 #[allow(clippy::too_many_arguments)]
-pub fn solve_in(
+fn solve_in(
     ws: &mut Workspace,
     contacts: &[ContactRows],
     island: &[usize],
@@ -96,163 +255,9 @@ pub fn solve_in(
     z0: &[f64],
     tol: f64,
     max_sweeps: usize,
-) -> Outcome {
-    let Workspace { local, fibres, nu_at, nu, blocks, g, m: ms, w, zeros, wb, local_q, lemke: lws } = ws;
-    // Local fibres, their velocity offsets (6 per segment) and free velocities.
-    local.clear();
-    local.resize(f.dynamics.len(), usize::MAX);
-    fibres.clear();
-    nu_at.clear();
-    let mut dofs = 0;
-    for &c in island {
-        for &fib in &contacts[c].fibre {
-            if f.dynamic[fib] && local[fib] == usize::MAX {
-                local[fib] = fibres.len();
-                fibres.push(fib);
-                nu_at.push(dofs);
-                dofs += f.dynamics[fib].v_free.len();
-            }
-        }
-    }
-    blocks.clear();
-    g.clear();
-    let mut at = 0;
-    for (bi, &c) in island.iter().enumerate() {
-        let ct = &contacts[c];
-        let nd = ct.rows[0].len() - 1;
-        let side = [0, 1].map(|s| (f.dynamic[ct.fibre[s]]).then(|| local[ct.fibre[s]]));
-        let mut g_at = [0; 2];
-        for s in 0..2 {
-            g_at[s] = g.len();
-            if side[s].is_some() {
-                let a = &f.dynamics[ct.fibre[s]].a;
-                g.resize(g_at[s] + a.nrows() * ct.rows[s].len(), 0.0);
-                for (r, out) in ct.rows[s].iter().zip(g[g_at[s]..].chunks_exact_mut(a.nrows())) {
-                    columns_times(a, 6 * ct.segment[s], r, out);
-                }
-            }
-        }
-        let b = nd + 2;
-        if bi == ms.len() {
-            ms.push(Matrix::Dense(DenseMatrix::zeros(b, b)));
-        }
-        let Matrix::Dense(m) = &mut ms[bi] else { unreachable!("the blocks' matrices are dense") };
-        m.reset(b, b);
-        for k in 0..=nd {
-            for l in 0..=nd {
-                // Σ over side pairs on one fibre of r_a[k] · G_b[l] at side a's segment.
-                let mut v = 0.0;
-                for sa in 0..2 {
-                    for sb in 0..2 {
-                        if side[sa].is_none() || ct.fibre[sa] != ct.fibre[sb] {
-                            continue;
-                        }
-                        let dof = f.dynamics[ct.fibre[sb]].a.nrows();
-                        let (r, x, o) = (&ct.rows[sa][k], &g[g_at[sb] + l * dof..], 6 * ct.segment[sa]);
-                        v += (0..6).map(|i| r[i] * x[o + i]).sum::<f64>();
-                    }
-                }
-                m.set(k, l, v);
-            }
-        }
-        for k in 1..=nd {
-            m.set(k, nd + 1, 1.0);
-            m.set(nd + 1, k, -1.0);
-        }
-        m.set(nd + 1, 0, ct.mu);
-        blocks.push(Block { at, nd, side, g: g_at });
-        at += b;
-    }
-    let (blocks, g, ms) = (&*blocks, &*g, &*ms);
-    let n = at;
-    let free = |lf: usize| f.dynamics[fibres[lf]].v_free.as_slice();
-    let kinematic = |fib: usize| f.dynamics[fib].v_free.as_slice();
-    let mut z: Vec<f64> = z0.iter().map(|&v| if v.is_finite() { v.max(0.0) } else { 0.0 }).collect();
-    z.resize(n, 0.0);
-
-    // w of block `bi` from the velocities `nu` and the block's own z (γ's and E's terms).
-    let block_w = |bi: usize, nu: &[f64], z: &[f64], w: &mut [f64]| {
-        let (bl, ct) = (&blocks[bi], &contacts[island[bi]]);
-        for k in 0..=bl.nd {
-            let mut v = 0.0;
-            for s in 0..2 {
-                let vel = match bl.side[s] {
-                    Some(lf) => &nu[nu_at[lf]..],
-                    None => kinematic(ct.fibre[s]),
-                };
-                let (r, o) = (&ct.rows[s][k], 6 * ct.segment[s]);
-                v += r.iter().zip(&vel[o..o + 6]).map(|(a, b)| a * b).sum::<f64>();
-            }
-            w[k] = v + if k == 0 { offsets[island[bi]] } else { z[bl.at + bl.nd + 1] };
-        }
-        w[bl.nd + 1] = ct.mu * z[bl.at] - (1..=bl.nd).map(|k| z[bl.at + k]).sum::<f64>();
-    };
-    let dof = |lf: usize| f.dynamics[fibres[lf]].v_free.len();
-    let push = |bl: &Block, dz: &dyn Fn(usize) -> f64, nu: &mut [f64]| add_g(bl, g, nu_at, &dof, dz, nu);
-    // ν from scratch: ν_free + Σ G z.
-    let set_free = |nu: &mut Vec<f64>| {
-        nu.clear();
-        (0..fibres.len()).for_each(|lf| nu.extend_from_slice(free(lf)));
-    };
-    let refresh = |nu: &mut Vec<f64>, z: &[f64]| {
-        set_free(nu);
-        for bl in blocks {
-            push(bl, &|k| z[bl.at + k], nu);
-        }
-    };
-    let all_w = |nu: &[f64], z: &[f64], w: &mut [f64]| {
-        for (bi, bl) in blocks.iter().enumerate() {
-            block_w(bi, nu, z, &mut w[bl.at..bl.at + bl.nd + 2]);
-        }
-    };
-    w.clear();
-    w.resize(n, 0.0);
-    zeros.clear();
-    zeros.resize(n, 0.0);
-    // q = w at z = 0, for the error's scale.
-    set_free(nu);
-    all_w(nu, zeros, w);
-    let scale = norm2(w).max(1.0);
-    let skip_tol = 0.1 * tol * scale / (n.max(1) as f64).sqrt();
-    refresh(nu, &z);
-    all_w(nu, &z, w);
-    let mut error = natural_map_error(&z, w, scale);
-    let params = LemkeParams::default();
-    let mut sweeps = 0;
-    while error > tol && sweeps < max_sweeps {
-        for (bi, bl) in blocks.iter().enumerate() {
-            let b = bl.nd + 2;
-            wb.clear();
-            wb.resize(b, 0.0);
-            block_w(bi, nu, &z, wb);
-            let zb = &z[bl.at..bl.at + b];
-            if zb.iter().zip(wb.iter()).all(|(&zi, &wi)| (zi - (zi - wi).max(0.0)).abs() <= skip_tol) {
-                continue;
-            }
-            let m = &ms[bi];
-            local_q.clear();
-            local_q.extend((0..b).map(|i| wb[i] - (0..b).map(|j| m.get(i, j) * zb[j]).sum::<f64>()));
-            let (termination, _) = lemke::solve_with(m, local_q, &params, lws);
-            if termination != crate::lcp::report::Termination::Converged {
-                continue;
-            }
-            push(bl, &|k| lws.z[k] - z[bl.at + k], nu);
-            z[bl.at..bl.at + b].copy_from_slice(&lws.z);
-        }
-        sweeps += 1;
-        if sweeps % 20 == 0 {
-            refresh(nu, &z);
-        }
-        all_w(nu, &z, w);
-        error = natural_map_error(&z, w, scale);
-        if !error.is_finite() {
-            break;
-        }
-    }
-    refresh(nu, &z);
-    all_w(nu, &z, w);
-    let error = natural_map_error(&z, w, scale);
-    Outcome { z, error, sweeps }
+) -> pgs::PgsOutcome {
+    let (mut op, scratch) = ContactOperator::new(ws, contacts, island, f, offsets);
+    pgs::solve_operator(&mut op, scratch, z0, &pgs::PgsParams { tol, max_sweeps, ..pgs::PgsParams::default() })
 }
 
 /// `nu += Σ_k G_k dz(k)` over the rows k of block `bl`'s sides, in row order (the fibres'
@@ -319,15 +324,14 @@ mod tests {
         let lcp = assemble(&contacts, &set, &terms, &offsets);
         assert!(lcp.q.iter().any(|&q| q < -0.1), "the test needs closing contacts");
         let tol = 1e-9;
-        let out = solve(&contacts, &set, &terms, &offsets, &[], tol, 10_000);
+        let out = solve_in(&mut Workspace::default(), &contacts, &set, &terms, &offsets, &[], tol, 10_000);
         assert!(out.error <= tol, "{out:?}");
         assert!(out.sweeps > 1);
         // The error it reports is the assembled LCP's error of its z.
         let e = lcp.error(&out.z);
         assert!(e <= tol && (e - out.error).abs() <= 1e-12, "{e} vs {}", out.error);
         // Assembled block PGS reaches the same point (the iteration is the same).
-        let mut opts = SolveOptions { method: crate::lcp::Method::Pgs, tol, ..SolveOptions::default() };
-        opts.pgs.tol = tol;
+        let opts = SolveOptions { method: crate::lcp::Method::Pgs, tol, ..SolveOptions::default() };
         let r = solve_warm(&lcp, &vec![0.0; lcp.n()], &opts);
         assert!(r.error <= tol);
         for (a, b) in out.z.iter().zip(&r.z) {
@@ -351,7 +355,7 @@ mod tests {
             let terms = FibreTerms { dynamics: &scene.dynamics, dynamic: &scene.dynamic };
             let z0 = vec![0.01; 6 * set.len() - 1];
             let used = solve_in(&mut ws, &scene.contacts, set, &terms, &offsets, &z0, 1e-10, 500);
-            let fresh = solve(&scene.contacts, set, &terms, &offsets, &z0, 1e-10, 500);
+            let fresh = solve_in(&mut Workspace::default(), &scene.contacts, set, &terms, &offsets, &z0, 1e-10, 500);
             assert!(used.sweeps > 0 && used.z.iter().any(|&z| z > 0.0), "{used:?}");
             assert_eq!(used, fresh, "island {set:?}");
         }
@@ -405,7 +409,7 @@ mod tests {
         let offsets = [-0.5, 0.2, -0.3, 0.4, -0.1];
         let big = test_scene([0.5, -0.5, 1.0]);
         let terms = FibreTerms { dynamics: &big.dynamics, dynamic: &big.dynamic };
-        let reference = solve(&big.contacts, &set, &terms, &offsets, &[], 1e-12, 10_000);
+        let reference = solve_in(&mut Workspace::default(), &big.contacts, &set, &terms, &offsets, &[], 1e-12, 10_000);
         assert!(reference.error <= 1e-12, "{reference:?}");
         let a = 1e-10;
         let mut small = big.dynamics.clone();
@@ -413,7 +417,7 @@ mod tests {
         let terms = FibreTerms { dynamics: &small, dynamic: &big.dynamic };
         let offsets_small = offsets.map(|o| o * a);
         // The error's scale is max(‖q‖, 1) = 1 here, so 1e-22 is 1e-12 of this problem's size.
-        let out = solve(&big.contacts, &set, &terms, &offsets_small, &[], 1e-22, 10_000);
+        let out = solve_in(&mut Workspace::default(), &big.contacts, &set, &terms, &offsets_small, &[], 1e-22, 10_000);
         assert!(out.error <= 1e-22, "{out:?}");
         let zmax = reference.z.iter().copied().fold(0.0, f64::max);
         for (s, r) in out.z.iter().zip(&reference.z) {

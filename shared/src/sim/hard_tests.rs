@@ -50,8 +50,8 @@ fn run_and_check(name: &str, mut s: Scene, steps: usize) -> Scene {
     assert!(v.solves > 0, "{name}: the fibres never met");
     assert!(!i.non_finite, "{name}: {i:?}");
     assert_eq!(v.not_converged, 0, "{name}: {v:?}");
-    let broken = i.violations(tip_radius());
-    assert!(broken.is_empty(), "{name}: {broken:?}");
+    let broken = i.describe(i.broken(tip_radius()));
+    assert!(broken.is_empty(), "{name}: {broken}");
     s
 }
 
@@ -67,7 +67,7 @@ fn nearly_parallel_fibres_in_contact_along_their_length() {
         g.v.x += 0.5;
     }
     let s = run_and_check("parallel", s, 40);
-    assert!(s.fibres[1][1].v.x > s.params.feed_speed + 0.05, "B was not pushed");
+    assert!(s.fibres[1][1].v.x > s.params.scaled_feed_speed + 0.05, "B was not pushed");
 }
 
 /// Two parallel fibres two diameters apart, both across the paths of a column's teeth: the
@@ -145,8 +145,8 @@ fn gripped_and_hooked_at_the_cf_eg_boundary() {
     // CF ≥ EG: at the boundary the card wins (hooked in the step it is first gripped).
     assert!(matches!(s.roles[0], Role::Carded(_)), "{:?}", s.roles[0]);
     assert!(!s.invariants.non_finite && s.solver.not_converged == 0);
-    let broken = s.invariants.violations(tip_radius());
-    assert!(broken.is_empty(), "{broken:?}");
+    let broken = s.invariants.describe(s.invariants.broken(tip_radius()));
+    assert!(broken.is_empty(), "{broken}");
 }
 
 /// A whole case (200-fibre tuft, layer `layer`) at a hard setting, or its first `limit` tooth
@@ -182,8 +182,8 @@ fn whole_case(name: &str, cfg: &crate::config::CaseConfig, layer: u32, limit: Op
     assert!(r.carded && r.fibres_carded > 0, "{name}: nothing was carded");
     assert!(!i.non_finite && r.w_percent.is_finite(), "{name}: {i:?}");
     assert_eq!(v.not_converged, 0, "{name}: {v:?}");
-    let broken = i.violations(cfg.machine.tip_radius_mm);
-    assert!(broken.is_empty(), "{name}: {broken:?}");
+    let broken = i.describe(i.broken(cfg.machine.tip_radius_mm));
+    assert!(broken.is_empty(), "{name}: {broken}");
     r
 }
 

@@ -10,7 +10,10 @@
 //!   one child module per stage where it is long (`classify`, `detect`, `solve`);
 //! - `projection` — the contact post-stabilisation, and the new overlap a step left (its error);
 //! - `case` — one case end to end, W, and the cases that need no dynamics;
-//! - `stats` — solver statistics, invariants, stage times.
+//! - `stats` — solver statistics, invariants (and which broke), stage times;
+//! - `summary` — what a sweep keeps of a case: sent by its worker, journalled, reported;
+//! - `synthetic` — seeded friction LCPs of a sub-step's form, built on `chain`, for the solver's
+//!   tests and `tuftsweep lcp bench`.
 
 pub mod assemble;
 pub mod case;
@@ -21,9 +24,12 @@ pub mod projection;
 pub mod roles;
 pub mod scene;
 pub mod stats;
+pub mod summary;
+pub mod synthetic;
 pub mod teeth;
 
 pub use case::{below_gauge, run_case, run_case_within, CaseOverBudget, CaseResult, Frame, Reason};
+pub use summary::{CaseStatus, CaseSummary};
 
 /// The version of the model: bump it whenever a change of the physics or the numerics changes a
 /// case's results. It enters every case key and a sweep's configuration hash, so results of an

@@ -1,13 +1,14 @@
 //! What a simulation records besides its state: the solver's statistics, the invariants it
 //! checked, and the time per stage.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::lcp::report::MethodUsed;
 use crate::lcp::{SolveReport, Status};
 
 /// The LCP solver over a case.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SolverStats {
     /// LCP solves (one per island per round).
     pub solves: u64,
@@ -56,7 +57,8 @@ impl SolverStats {
 }
 
 /// The physical invariants of MODEL.md and issue 3, as worst values over a case.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Invariants {
     /// Largest joint separation of the state, as a fraction of the segment length (must stay
     /// < 1e-3).
@@ -80,26 +82,85 @@ pub struct Invariants {
 }
 
 impl Invariants {
-    /// What breaks issue 3's invariants, one line each (empty when they hold): joints within
-    /// 1e-3 l, no overlap of 0.1 d_f or deeper, friction in its cone to 1e-3, every value finite,
-    /// a gripped point within 5 µm of the feed's path and a carded point within `tip_radius`
-    /// (mm; the tooth's tip radius, the size of what holds it) of its tooth's.
-    pub fn violations(&self, tip_radius: f64) -> Vec<String> {
+    /// Which of issue 3's invariants the case broke: joints within 1e-3 l, no overlap of 0.1 d_f
+    /// or deeper, friction in its cone to 1e-3, every value finite, a gripped point within 5 µm
+    /// of the feed's path and a carded point within `tip_radius` (mm; the tooth's tip radius, the
+    /// size of what holds it) of its tooth's.
+    pub fn broken(&self, tip_radius: f64) -> Broken {
         let checks = [
-            (self.joint_separation >= 1e-3, format!("joint separation {:.2e} l", self.joint_separation)),
-            (self.penetration >= 0.1, format!("overlap {:.3} d_f", self.penetration)),
-            (self.cone_excess >= 1e-3, format!("cone excess {:.2e}", self.cone_excess)),
-            (self.non_finite, "a value is not finite".to_owned()),
-            (self.grip_position_error >= 5e-3, format!("gripped point {:.4} mm off", self.grip_position_error)),
-            (self.card_position_error >= tip_radius, format!("carded point {:.4} mm off", self.card_position_error)),
+            (Broken::JOINT, self.joint_separation >= 1e-3),
+            (Broken::OVERLAP, self.penetration >= 0.1),
+            (Broken::CONE, self.cone_excess >= 1e-3),
+            (Broken::NON_FINITE, self.non_finite),
+            (Broken::GRIP, self.grip_position_error >= 5e-3),
+            (Broken::CARD, self.card_position_error >= tip_radius),
         ];
-        checks.into_iter().filter(|c| c.0).map(|c| c.1).collect()
+        checks.into_iter().filter(|c| c.1).fold(Broken::NONE, |b, c| b.with(c.0))
     }
 
-    /// [`Self::violations`] as one line, `; `-separated (empty when every invariant holds): what
-    /// a sweep's outcome and journal record keep.
-    pub fn broken(&self, tip_radius: f64) -> String {
-        self.violations(tip_radius).join("; ")
+    /// What `broken` names, one line each with its value, `; `-separated (empty for none): what
+    /// `cases.csv` and the report show.
+    pub fn describe(&self, broken: Broken) -> String {
+        let lines = [
+            (Broken::JOINT, format!("joint separation {:.2e} l", self.joint_separation)),
+            (Broken::OVERLAP, format!("overlap {:.3} d_f", self.penetration)),
+            (Broken::CONE, format!("cone excess {:.2e}", self.cone_excess)),
+            (Broken::NON_FINITE, "a value is not finite".to_owned()),
+            (Broken::GRIP, format!("gripped point {:.4} mm off", self.grip_position_error)),
+            (Broken::CARD, format!("carded point {:.4} mm off", self.card_position_error)),
+        ];
+        lines.into_iter().filter(|l| broken.contains(l.0)).map(|l| l.1).collect::<Vec<_>>().join("; ")
+    }
+}
+
+/// A set of the invariants of [`Invariants::broken`], one bit each.
+#[repr(transparent)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct Broken(u32);
+
+impl Broken {
+    /// None broke.
+    pub const NONE: Broken = Broken(0);
+    /// A joint separated by 1e-3 l or more.
+    pub const JOINT: Broken = Broken(1);
+    /// An overlap of 0.1 d_f or deeper.
+    pub const OVERLAP: Broken = Broken(1 << 1);
+    /// Friction outside its cone by 1e-3 or more.
+    pub const CONE: Broken = Broken(1 << 2);
+    /// A value was not finite.
+    pub const NON_FINITE: Broken = Broken(1 << 3);
+    /// A gripped point 5 µm or more off the feed's path.
+    pub const GRIP: Broken = Broken(1 << 4);
+    /// A carded point a tip radius or more off its tooth's path.
+    pub const CARD: Broken = Broken(1 << 5);
+    const NAMES: [(Broken, &'static str); 6] = [
+        (Self::JOINT, "joint"),
+        (Self::OVERLAP, "overlap"),
+        (Self::CONE, "cone"),
+        (Self::NON_FINITE, "non_finite"),
+        (Self::GRIP, "grip"),
+        (Self::CARD, "card"),
+    ];
+
+    /// True when nothing broke.
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    /// True when every flag of `other` is set here.
+    pub fn contains(self, other: Broken) -> bool {
+        self.0 & other.0 == other.0
+    }
+
+    /// This set with `other`'s flags added.
+    pub fn with(self, other: Broken) -> Broken {
+        Broken(self.0 | other.0)
+    }
+
+    /// The flags' names (`joint`, `overlap`, `cone`, `non_finite`, `grip`, `card`), in that order.
+    pub fn names(self) -> Vec<&'static str> {
+        Self::NAMES.iter().filter(|(f, _)| self.contains(*f)).map(|(_, n)| *n).collect()
     }
 }
 
@@ -124,13 +185,17 @@ pub struct StageTimes {
 
 #[cfg(test)]
 mod tests {
+    use super::{Broken, Invariants};
+
     #[test]
-    fn invariant_violations_name_what_broke() {
-        let ok = super::Invariants { penetration: 0.05, card_position_error: 0.01, ..Default::default() };
-        assert!(ok.violations(0.02).is_empty());
-        let bad = super::Invariants { penetration: 0.2, non_finite: true, card_position_error: 0.03, ..ok };
-        let v = bad.violations(0.02);
-        assert_eq!(v.len(), 3, "{v:?}");
-        assert!(v[0].contains("overlap 0.200"), "{v:?}");
+    fn broken_invariants_are_flagged_named_and_described() {
+        let ok = Invariants { penetration: 0.05, card_position_error: 0.01, ..Default::default() };
+        assert!(ok.broken(0.02).is_empty() && ok.describe(ok.broken(0.02)).is_empty());
+        let bad = Invariants { penetration: 0.2, non_finite: true, card_position_error: 0.03, ..ok };
+        let b = bad.broken(0.02);
+        assert_eq!(b, Broken::OVERLAP.with(Broken::NON_FINITE).with(Broken::CARD));
+        assert_eq!(b.names(), ["overlap", "non_finite", "card"]);
+        assert_eq!(bad.describe(b), "overlap 0.200 d_f; a value is not finite; carded point 0.0300 mm off");
+        assert!(b.contains(Broken::CARD) && !b.contains(Broken::GRIP));
     }
 }

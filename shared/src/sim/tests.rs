@@ -38,7 +38,7 @@ fn kinetic_energy(s: &Scene) -> f64 {
 #[test]
 fn a_free_fibre_moves_with_the_feed() {
     let (p, t, _) = params();
-    let feed = p.feed_speed;
+    let feed = p.scaled_feed_speed;
     let start = straight(Vector3::new(0.5, 0.0, 0.0), Vector3::new(1.0, 0.2, 0.1));
     let mut s = Scene::new(std::slice::from_ref(&start), no_teeth(&t), p);
     for _ in 0..16 {
@@ -55,7 +55,7 @@ fn a_free_fibre_moves_with_the_feed() {
 #[test]
 fn a_gripped_point_moves_with_the_feed() {
     let (p, t, _) = params();
-    let feed = p.feed_speed;
+    let feed = p.scaled_feed_speed;
     let mut s = Scene::new(&[straight(Vector3::new(-1.5, 0.0, 0.0), Vector3::new(1.0, 0.0, 0.0))], no_teeth(&t), p);
     for g in &mut s.fibres[0] {
         g.w = Vector3::new(0.0, 0.0, 2.0);
@@ -155,7 +155,7 @@ fn a_collision_conserves_momentum_and_does_not_penetrate() {
     let (p1, e1) = (momentum_x(&s), kinetic_energy(&s));
     assert!((p1 - p0).abs() < 1e-3 * p0.abs(), "momentum {p0} → {p1}");
     assert!(e1 <= e0 * (1.0 + 1e-6), "energy {e0} → {e1}");
-    let moved_b = s.fibres[1][0].v.x - s.params.feed_speed;
+    let moved_b = s.fibres[1][0].v.x - s.params.scaled_feed_speed;
     assert!(moved_b > 0.1, "B was not pushed: {moved_b}");
     assert!(s.invariants.penetration < 0.1, "{:?}", s.invariants);
     assert!(s.invariants.cone_excess < 1e-3, "{:?}", s.invariants);

@@ -46,14 +46,12 @@ pub enum SweepError {
         found: String,
     },
     /// A parameter point's configuration is out of range.
-    #[error("{}: the point {speed_rpm} rpm, {gauge_thou} thou: {source}", file.display())]
+    #[error("{}: the point {} rpm, {} thou: {source}", file.display(), at.speed_rpm, at.gauge_thou)]
     Point {
         /// The file.
         file: PathBuf,
-        /// The point's taker-in speed, rpm.
-        speed_rpm: f64,
-        /// The point's gauge, thou.
-        gauge_thou: f64,
+        /// The point.
+        at: crate::config::Point,
         /// The configuration's error.
         source: ConfigError,
     },

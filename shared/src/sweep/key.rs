@@ -15,6 +15,13 @@ use serde_json::Value;
 
 use crate::config::CaseConfig;
 
+/// FNV-1a 64 of `bytes`, without the avalanche: a stable name for a path (the run id).
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h = Hasher(Hasher::OFFSET);
+    h.write(bytes);
+    h.0
+}
+
 /// FNV-1a 64 with a final avalanche; feed it with the `write_*` methods.
 #[derive(Clone, Debug)]
 pub(crate) struct Hasher(u64);
@@ -242,7 +249,7 @@ mod tests {
         assert_ne!(changed(&|c| c.tuft.seed = 2), base);
         assert_ne!(changed(&|c| c.fidelity.substeps = 2), base);
         assert_ne!(changed(&|c| c.fidelity.reductions.split_islands = false), base);
-        assert_ne!(changed(&|c| c.solver.time_limit_s = Some(1.0)), base);
+        assert_ne!(changed(&|c| c.solver.time_limit = Some(1.0)), base);
         assert_ne!(changed(&|c| c.solver.method = crate::lcp::Method::Lemke), base);
         assert_ne!(changed(&|c| c.tuft.box_mm[2] = 0.4), base);
         // How many tufts the sweep has does not change a case, nor does the broad phase.

@@ -7,7 +7,8 @@
 //!   its tuft seed and its layer;
 //! - `plan` — [`SweepPlan`]: distinct points, series, cases sorted by key, the configuration
 //!   hash, the dry-run listing;
-//! - `record` — [`CaseRecord`]: what the journal keeps of a finished case;
+//! - `record` — [`CaseRecord`]: what the journal keeps of a finished case (its summary, where it
+//!   sits, attempts and worker);
 //! - `run_dir` — [`RunDir`]: `DIR/sweep.toml`, `DIR/manifest.json`, `DIR/journal.bin`;
 //! - `error` — [`SweepError`].
 
@@ -19,8 +20,8 @@ mod run_dir;
 mod spec;
 
 pub use error::SweepError;
-pub use key::{CaseKey, ParseKeyError};
-pub use plan::{CasePlan, Point, SeriesPlan, SweepPlan, Varies, DRY_RUN_HEADER};
-pub use record::{reason_name, CaseRecord, CaseStatus};
+pub use key::{fnv1a64, CaseKey, ParseKeyError};
+pub use plan::{CasePlan, PointPlan, SeriesPlan, SweepPlan, Varies, DRY_RUN_HEADER};
+pub use record::CaseRecord;
 pub use run_dir::{Manifest, RunDir, JOURNAL_FILE, MANIFEST_FILE, SPEC_FILE};
 pub use spec::{GridSpec, SeriesSpec, SweepSpec, DEFAULT_SWEEP_NAME, DEFAULT_SWEEP_TOML, GRID};

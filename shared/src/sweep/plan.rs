@@ -5,17 +5,15 @@ use std::collections::HashMap;
 use super::key::{CaseKey, Hasher};
 use super::spec::{SweepSpec, GRID};
 use super::SweepError;
-use crate::config::CaseConfig;
+use crate::config::{CaseConfig, Point};
 use crate::sim::MODEL_VERSION;
 use crate::tuft::tuft_seed;
 
-/// A distinct parameter point.
+/// A distinct parameter point of the plan.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Point {
-    /// Taker-in speed, rpm.
-    pub speed_rpm: f64,
-    /// Gauge, thou.
-    pub gauge_thou: f64,
+pub struct PointPlan {
+    /// The point.
+    pub at: Point,
     /// The series it belongs to, in the sweep file's order ([`GRID`] for the grid's points).
     pub series: Vec<String>,
     /// Its resolved configuration: the sweep's, with this speed and gauge.
@@ -78,7 +76,7 @@ pub struct SweepPlan {
     /// The sweep it was made from.
     pub spec: SweepSpec,
     /// The distinct points, by speed then gauge.
-    pub points: Vec<Point>,
+    pub points: Vec<PointPlan>,
     /// The series in the sweep file's order, then the grid.
     pub series: Vec<SeriesPlan>,
     /// Every case, by key (the aggregation order).
@@ -115,20 +113,25 @@ impl SweepSpec {
         let tufts = shrink(tufts, self.config.tuft.tufts, "--tufts", "tuft.tufts")?;
         let layers = shrink(layers, self.config.machine.layers, "--layers", "machine.layers")?;
 
-        let mut points: Vec<Point> = Vec::new();
+        let file = std::path::Path::new("(sweep)");
+        let mut points: Vec<PointPlan> = Vec::new();
         // Exact equality: speeds and gauges are finite and > 0 (validated), so equal bits.
         let mut index: HashMap<(u64, u64), usize> = HashMap::new();
-        for (speed_rpm, gauge_thou, name) in self.named_points() {
-            let i = *index.entry((speed_rpm.to_bits(), gauge_thou.to_bits())).or_insert_with(|| {
-                let config = self.point_config(speed_rpm, gauge_thou);
-                points.push(Point { speed_rpm, gauge_thou, series: Vec::new(), config });
-                points.len() - 1
-            });
+        for (at, name) in self.named_points() {
+            let i = match index.entry((at.speed_rpm.to_bits(), at.gauge_thou.to_bits())) {
+                std::collections::hash_map::Entry::Occupied(e) => *e.get(),
+                std::collections::hash_map::Entry::Vacant(e) => {
+                    points.push(PointPlan { at, series: Vec::new(), config: self.point_config(at, file)? });
+                    *e.insert(points.len() - 1)
+                }
+            };
             if !points[i].series.iter().any(|s| s == name) {
                 points[i].series.push(name.to_string());
             }
         }
-        points.sort_by(|a, b| a.speed_rpm.total_cmp(&b.speed_rpm).then(a.gauge_thou.total_cmp(&b.gauge_thou)));
+        points.sort_by(|a, b| {
+            a.at.speed_rpm.total_cmp(&b.at.speed_rpm).then(a.at.gauge_thou.total_cmp(&b.at.gauge_thou))
+        });
 
         let members = |name: &str| -> Vec<u32> {
             (0..points.len() as u32).filter(|&i| points[i as usize].series.iter().any(|s| s == name)).collect()
@@ -183,8 +186,8 @@ impl SweepPlan {
         h.write_config(&self.spec.config);
         h.write_u64(self.points.len() as u64);
         for p in &self.points {
-            h.write_f64(p.speed_rpm);
-            h.write_f64(p.gauge_thou);
+            h.write_f64(p.at.speed_rpm);
+            h.write_f64(p.at.gauge_thou);
             h.write_u64(p.series.len() as u64);
             p.series.iter().for_each(|s| h.write_str(s));
         }
@@ -192,7 +195,7 @@ impl SweepPlan {
     }
 
     /// The point of a case.
-    pub fn point(&self, case: &CasePlan) -> &Point {
+    pub fn point(&self, case: &CasePlan) -> &PointPlan {
         &self.points[case.point as usize]
     }
 
@@ -201,7 +204,7 @@ impl SweepPlan {
     pub fn dry_run(&self) -> impl Iterator<Item = String> + '_ {
         self.cases.iter().map(|c| {
             let p = self.point(c);
-            format!("{} {} {} {} {} {}", c.key, c.point, p.speed_rpm, p.gauge_thou, c.tuft, c.layer)
+            format!("{} {} {} {} {} {}", c.key, c.point, p.at.speed_rpm, p.at.gauge_thou, c.tuft, c.layer)
         })
     }
 }
@@ -220,7 +223,7 @@ mod tests {
     #[test]
     fn the_default_sweep_has_nine_points_and_all_its_cases() {
         let plan = SweepSpec::default_sweep().plan(None, None).unwrap();
-        let at: Vec<(f64, f64)> = plan.points.iter().map(|p| (p.speed_rpm, p.gauge_thou)).collect();
+        let at: Vec<(f64, f64)> = plan.points.iter().map(|p| (p.at.speed_rpm, p.at.gauge_thou)).collect();
         assert_eq!(
             at,
             [
@@ -318,7 +321,7 @@ mod tests {
         assert_eq!(lines.len(), 18);
         let c = plan.cases[0];
         let p = plan.point(&c);
-        assert_eq!(lines[0], format!("{} {} {} {} 0 {}", c.key, c.point, p.speed_rpm, p.gauge_thou, c.layer));
+        assert_eq!(lines[0], format!("{} {} {} {} 0 {}", c.key, c.point, p.at.speed_rpm, p.at.gauge_thou, c.layer));
         assert!(lines.iter().all(|l| l.split(' ').count() == DRY_RUN_HEADER.split(' ').count()));
         assert!(lines.iter().any(|l| l.ends_with(" 700 16 0 2")), "{lines:?}");
     }

@@ -8,7 +8,6 @@
 
 use std::collections::BTreeMap;
 use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -29,10 +28,11 @@ pub const MANIFEST_FILE: &str = "manifest.json";
 pub const JOURNAL_FILE: &str = "journal.bin";
 
 /// The format version of the manifest and of the journal's records ([`CaseRecord`]): 2 since the
-/// records carry the grip and card errors and the invariants a case broke. The journal is
-/// bincode, which cannot skip or default a field, so a folder of another format is refused
-/// before its journal is read.
-const MANIFEST_FORMAT: u32 = 2;
+/// records carry the grip and card errors and the invariants a case broke; 3 since a record is a
+/// `sim::CaseSummary` with its point, tuft, layer, attempts and worker. The journal is bincode,
+/// which cannot skip or default a field, so a folder of another format is refused before its
+/// journal is read.
+const MANIFEST_FORMAT: u32 = 3;
 
 /// What a run folder holds, as `DIR/manifest.json`.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -70,19 +70,7 @@ fn io_error<'a>(file: &'a Path, action: &'static str) -> impl FnOnce(std::io::Er
 /// Writes `bytes` to `path` atomically: a temporary file beside it, synced, renamed over it, the
 /// folder synced.
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), SweepError> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let tmp = path.with_file_name(format!(".{name}.tmp.{}", std::process::id()));
-    let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        fs::rename(&tmp, path)?;
-        crate::journal::sync_parent(path)
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result.map_err(io_error(path, "write"))
+    crate::files::write_atomic(path, bytes).map_err(io_error(path, "write"))
 }
 
 /// `t` as RFC 3339 UTC, to the second (civil-from-days: Hinnant, "chrono-Compatible Low-Level
@@ -162,7 +150,7 @@ impl RunDir {
             return Err(not_a_run(&format!("it has a {JOURNAL_FILE} but no {MANIFEST_FILE}")));
         }
         let spec = spec_file_text(plan, spec_text);
-        match crate::textfile::read(&spec_path, crate::config::MAX_FILE_BYTES) {
+        match crate::files::read_text(&spec_path, crate::config::MAX_FILE_BYTES) {
             Ok(text) if text == spec => {}
             Ok(_) => return Err(not_a_run(&format!("it has a {SPEC_FILE} of another sweep, and no {MANIFEST_FILE}"))),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => write_atomic(&spec_path, spec.as_bytes())?,
@@ -212,7 +200,7 @@ impl RunDir {
     /// is ignored); when a key was recorded more than once the last record wins.
     pub fn finished(&self) -> Result<BTreeMap<CaseKey, CaseRecord>, SweepError> {
         let replay = Journal::<CaseRecord>::read(&self.journal_path())?;
-        Ok(replay.records.into_iter().map(|r| (r.key, r)).collect())
+        Ok(replay.records.into_iter().map(|r| (r.key(), r)).collect())
     }
 }
 
@@ -224,7 +212,7 @@ fn manifest_json(m: &Manifest) -> String {
 
 fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
     let path = dir.join(MANIFEST_FILE);
-    let text = crate::textfile::read(&path, crate::config::MAX_FILE_BYTES).map_err(io_error(&path, "read"))?;
+    let text = crate::files::read_text(&path, crate::config::MAX_FILE_BYTES).map_err(io_error(&path, "read"))?;
     let not_a_run = |problem: String| SweepError::NotARunDir { dir: dir.to_path_buf(), problem };
     let manifest: Manifest = serde_json::from_str(&text)
         .map_err(|e| not_a_run(format!("its {MANIFEST_FILE} is not a tuftsweep manifest ({e})")))?;
@@ -240,8 +228,9 @@ fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
 
 #[cfg(test)]
 mod tests {
+    use std::io::Write;
+
     use super::super::spec::{SweepSpec, DEFAULT_SWEEP_TOML};
-    use super::super::CaseStatus;
     use super::*;
 
     fn snapshot(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -295,13 +284,33 @@ mod tests {
         assert_eq!(fs::read(tmp.path().join(SPEC_FILE)).unwrap(), before[SPEC_FILE]);
     }
 
+    /// A folder of the previous journal format (records of another shape: bincode cannot read
+    /// them) is refused by its manifest, before its journal is read, and nothing changes.
+    #[test]
+    fn a_folder_of_an_earlier_format_is_refused_untouched() {
+        let tmp = tempfile::tempdir().unwrap();
+        let (plan, text) = small(4);
+        RunDir::prepare(tmp.path(), &plan, &text).unwrap();
+        let path = tmp.path().join(MANIFEST_FILE);
+        let old = fs::read_to_string(&path).unwrap().replace("\"format\": 3", "\"format\": 2");
+        fs::write(&path, &old).unwrap();
+        fs::write(tmp.path().join(JOURNAL_FILE), b"tsjrnl01 records of format 2").unwrap();
+        let before = snapshot(tmp.path());
+        for e in [RunDir::prepare(tmp.path(), &plan, &text).unwrap_err(), RunDir::open(tmp.path()).unwrap_err()] {
+            let m = e.to_string();
+            assert!(matches!(e, SweepError::NotARunDir { .. }), "{m}");
+            assert!(m.contains("has format 2") && m.contains("expected format 3"), "{m}");
+        }
+        assert_eq!(snapshot(tmp.path()), before);
+    }
+
     #[test]
     fn another_sweep_is_refused_and_nothing_changes() {
         let tmp = tempfile::tempdir().unwrap();
         let (plan, text) = small(4);
         let run = RunDir::prepare(tmp.path(), &plan, &text).unwrap();
         let (mut journal, _) = run.open_journal().unwrap();
-        journal.append(&CaseRecord::failed(&plan.cases[0], "x".into(), 0, 1)).unwrap();
+        journal.append(&CaseRecord::failed(&plan.cases[0], "x", 0, 1)).unwrap();
         let before = snapshot(tmp.path());
         let (other, other_text) = small(5);
         let e = RunDir::prepare(tmp.path(), &other, &other_text).unwrap_err();
@@ -358,15 +367,15 @@ mod tests {
         let (mut journal, replay) = run.open_journal().unwrap();
         assert!(replay.records.is_empty());
         let (c0, c1) = (&plan.cases[0], &plan.cases[1]);
-        journal.append(&CaseRecord::failed(c0, "first".into(), 0, 1)).unwrap();
-        journal.append(&CaseRecord::failed(c1, "x".into(), 0, 1)).unwrap();
-        journal.append(&CaseRecord::failed(c0, "second".into(), 1, 2)).unwrap();
+        journal.append(&CaseRecord::failed(c0, "first", 0, 1)).unwrap();
+        journal.append(&CaseRecord::failed(c1, "x", 0, 1)).unwrap();
+        journal.append(&CaseRecord::failed(c0, "second", 1, 2)).unwrap();
         // A torn tail is ignored by a reader and left in place.
         fs::OpenOptions::new().append(true).open(run.journal_path()).unwrap().write_all(&[5, 0, 0]).unwrap();
         let done = run.finished().unwrap();
         assert_eq!(done.len(), 2);
-        assert_eq!(done[&c0.key].failure.as_deref(), Some("second"));
-        assert_eq!(done[&c1.key].status, CaseStatus::Failed);
+        assert_eq!(done[&c0.key].summary.failure(), Some("second"));
+        assert!(done[&c1.key].summary.is_failed());
         let len = fs::metadata(run.journal_path()).unwrap().len();
         assert_eq!(len, journal.len_bytes() + 3);
     }

@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::SweepError;
-use crate::config::{CaseConfig, Range, GAUGE_RANGE, SPEED_RANGE};
+use crate::config::{CaseConfig, Point, Range, GAUGE_RANGE, SPEED_RANGE};
 
 /// The embedded default sweep (the paper's speed and gauge series), as TOML text; the same text
 /// as `sweeps/paper.toml`.
@@ -99,7 +99,7 @@ impl SweepSpec {
     /// Reads (at most [`crate::config::MAX_FILE_BYTES`]) and validates a sweep file; returns it
     /// with its text (for the run folder).
     pub fn load(path: &Path) -> Result<(Self, String), SweepError> {
-        let text = crate::textfile::read(path, crate::config::MAX_FILE_BYTES)
+        let text = crate::files::read_text(path, crate::config::MAX_FILE_BYTES)
             .map_err(|e| SweepError::Io { file: path.to_path_buf(), message: e.to_string() })?;
         Ok((Self::from_toml_str(&text, path)?, text))
     }
@@ -162,7 +162,7 @@ impl SweepSpec {
             return Err(field_error(file, "series".into(), &what, format!("{listed} points")));
         }
         let distinct: std::collections::HashSet<(u64, u64)> =
-            self.raw_points().map(|(v, g)| (v.to_bits(), g.to_bits())).collect();
+            self.raw_points().map(|p| (p.speed_rpm.to_bits(), p.gauge_thou.to_bits())).collect();
         let points = distinct.len() as u64;
         let cases = points * u64::from(self.config.tuft.tufts) * u64::from(self.config.machine.layers);
         if cases > MAX_CASES {
@@ -173,41 +173,32 @@ impl SweepSpec {
                 format!("{} × {} × {points} = {cases} cases", self.config.tuft.tufts, self.config.machine.layers),
             ));
         }
-        for (speed_rpm, gauge_thou) in self.raw_points() {
-            self.point_config(speed_rpm, gauge_thou).validate().map_err(|source| SweepError::Point {
-                file: file.to_path_buf(),
-                speed_rpm,
-                gauge_thou,
-                source,
-            })?;
+        for p in self.raw_points() {
+            self.point_config(p, file)?;
         }
         Ok(())
     }
 
-    /// The configuration of the point (speed, gauge): [`Self::config`] with those two set.
-    pub fn point_config(&self, speed_rpm: f64, gauge_thou: f64) -> CaseConfig {
-        let mut cfg = self.config.clone();
-        cfg.machine.taker_in_speed_rpm = speed_rpm;
-        cfg.machine.gauge_thou = gauge_thou;
-        cfg
+    /// The configuration of point `at`: [`Self::config`] there (`file` names the sweep in errors).
+    pub fn point_config(&self, at: Point, file: &Path) -> Result<CaseConfig, SweepError> {
+        self.config.at(at).map_err(|source| SweepError::Point { file: file.to_path_buf(), at, source })
     }
 
-    /// Every (speed, gauge) of the series then the grid, repeats included.
-    fn raw_points(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+    /// Every point of the series then the grid, repeats included.
+    fn raw_points(&self) -> impl Iterator<Item = Point> + '_ {
         let series = self.series.iter().flat_map(|s| cross(&s.speed_rpm, &s.gauge_thou));
         series.chain(self.grid.iter().flat_map(|g| cross(&g.speed_rpm, &g.gauge_thou)))
     }
 
-    /// Every (speed, gauge, series name), series in file order then the grid.
-    pub(super) fn named_points(&self) -> impl Iterator<Item = (f64, f64, &str)> + '_ {
-        let series =
-            self.series.iter().flat_map(|s| cross(&s.speed_rpm, &s.gauge_thou).map(|(v, g)| (v, g, s.name.as_str())));
-        series.chain(self.grid.iter().flat_map(|g| cross(&g.speed_rpm, &g.gauge_thou).map(|(v, g)| (v, g, GRID))))
+    /// Every (point, series name), series in file order then the grid.
+    pub(super) fn named_points(&self) -> impl Iterator<Item = (Point, &str)> + '_ {
+        let series = self.series.iter().flat_map(|s| cross(&s.speed_rpm, &s.gauge_thou).map(|p| (p, s.name.as_str())));
+        series.chain(self.grid.iter().flat_map(|g| cross(&g.speed_rpm, &g.gauge_thou).map(|p| (p, GRID))))
     }
 }
 
-fn cross<'a>(speeds: &'a [f64], gauges: &'a [f64]) -> impl Iterator<Item = (f64, f64)> + 'a {
-    speeds.iter().flat_map(move |&v| gauges.iter().map(move |&g| (v, g)))
+fn cross<'a>(speeds: &'a [f64], gauges: &'a [f64]) -> impl Iterator<Item = Point> + 'a {
+    speeds.iter().flat_map(move |&v| gauges.iter().map(move |&g| Point::new(v, g)))
 }
 
 #[cfg(test)]
@@ -258,7 +249,7 @@ mod tests {
     #[test]
     fn the_resolved_toml_reads_back_equal() {
         let mut s = parse("[config.machine]\nlx_slope = 1.1\n[[series]]\nname = \"a\"\nspeed_rpm = [650.5]\ngauge_thou = [8, 9]\n[grid]\nspeed_rpm = [1e3]\ngauge_thou = [0.1]\n").unwrap();
-        s.config.solver.time_limit_s = Some(0.1 + 0.2);
+        s.config.solver.time_limit = Some(0.1 + 0.2);
         let text = s.to_toml();
         assert_eq!(parse(&text).unwrap(), s, "{text}");
         let d = SweepSpec::default_sweep();

@@ -106,7 +106,7 @@ fn degenerate_start_is_handled() {
 /// start (hundreds of iterations). With the regularised direction it converges quadratically.
 #[test]
 fn warm_start_with_separated_contacts_converges_quadratically() {
-    use crate::lcp::generator::{friction_lcp, FrictionParams};
+    use crate::sim::synthetic::{friction_lcp, FrictionParams};
     let g = friction_lcp(&FrictionParams { contacts: 40, seed: 3, ..Default::default() });
     let (z_star, out) = solve_from_zero(&g.lcp, &NewtonParams { tol: 1e-10, max_iter: 200, ..Default::default() });
     // The reference may come from any method; get it to 1e-10 with the policy if Newton alone
@@ -114,7 +114,9 @@ fn warm_start_with_separated_contacts_converges_quadratically() {
     let z_star = if out.termination == Termination::Converged {
         z_star
     } else {
-        crate::lcp::policy::solve(&g.lcp, &crate::lcp::SolveOptions { tol: 1e-10, ..Default::default() }).z
+        let opts =
+            crate::lcp::SolveOptions { tol: 1e-10, warmup: crate::lcp::policy::Warmup::GENERAL, ..Default::default() };
+        crate::lcp::policy::solve(&g.lcp, &opts).z
     };
     let mut next = g.lcp.clone();
     let mut rng = crate::rng::Rng::new(99);

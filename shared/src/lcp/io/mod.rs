@@ -75,7 +75,7 @@ pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
 /// Reads a whole file (at most [`MAX_FILE_BYTES`]) as text.
 pub(crate) fn read_text(path: &Path) -> Result<String, ReadError> {
-    crate::textfile::read(path, MAX_FILE_BYTES).map_err(|source| ReadError::Io { file: path.to_path_buf(), source })
+    crate::files::read_text(path, MAX_FILE_BYTES).map_err(|source| ReadError::Io { file: path.to_path_buf(), source })
 }
 
 /// An [`ReadError::Invalid`] for `file`.

@@ -2,13 +2,14 @@ use proptest::prelude::*;
 use proptest::test_runner::RngSeed;
 
 use super::*;
-use crate::lcp::generator::{friction_lcp, FrictionParams};
 use crate::lcp::matrix::{DenseMatrix, Matrix};
 use crate::lcp::report::MethodUsed;
 use crate::lcp::testing::{murty, random_p_matrix_lcp, random_spd_lcp};
+use crate::sim::synthetic::{friction_lcp, FrictionParams};
 
+/// The policy for LCPs in general (what these tests were written for), at `tol`.
 fn opts(tol: Real) -> SolveOptions {
-    SolveOptions { tol, ..SolveOptions::default() }
+    SolveOptions { tol, warmup: Warmup::GENERAL, ..SolveOptions::default() }
 }
 
 /// The certificate tolerance for an answer with natural-map error ≤ tol: each |min(z_i, w_i)| is
@@ -112,12 +113,14 @@ proptest! {
 fn murty_16_is_solved_without_lemke() {
     // Lemke would take 2¹⁶ − 1 pivots here: the policy must not run it first.
     let lcp = murty(16);
-    for warmup in [0, 20] {
-        let r = solve(&lcp, &SolveOptions { pgs_warmup: warmup, ..opts(1e-8) });
+    for warmup in
+        [Warmup::Off, Warmup::WhileContracting { max_sweeps: 20, factor: 0.95 }, SolveOptions::default().warmup]
+    {
+        let r = solve(&lcp, &SolveOptions { warmup, ..opts(1e-8) });
         assert_eq!(r.status, Status::Converged);
         assert!(r.stages.iter().all(|s| s.method != MethodUsed::Lemke), "{:?}", r.stages);
         assert!((r.z[15] - 65536.0).abs() < 1e-6 * 65536.0);
-        if warmup == 0 {
+        if warmup == Warmup::Off {
             assert_eq!((r.method, r.stages.len()), (MethodUsed::FbNewton, 1), "Newton alone suffices");
         }
     }
@@ -142,9 +145,9 @@ fn a_problem_without_solution_by_ray_alone_is_not_called_infeasible_if_newton_on
     let m = DenseMatrix::from_rows(&[&[0.0, -1.0, -1.0], &[1.0, 0.0, 0.0], &[-1.0, 0.0, 0.0]]);
     let lcp = Lcp::new(Matrix::Dense(m), vec![-1e-4, -1.0, 1.0]).unwrap();
     let mut o = opts(1e-8);
-    o.newton.max_iter = 1;
+    o.newton_iterations = 1;
     o.proximal_steps = 0;
-    o.pgs_warmup = 0;
+    o.warmup = Warmup::Off;
     let r = solve(&lcp, &o);
     assert_eq!(r.status, Status::NotConverged, "{:?}", r.stages);
 }
@@ -155,9 +158,9 @@ fn with_newton_and_pgs_disabled_the_lemke_stage_still_converges() {
     // answer must come from Lemke itself.
     let lcp = friction_lcp(&FrictionParams { contacts: 30, contacts_per_fibre: 8.0, ..Default::default() }).lcp;
     let mut o = opts(1e-10);
-    o.newton.max_iter = 0;
+    o.newton_iterations = 0;
     o.proximal_steps = 0;
-    o.pgs_warmup = 0;
+    o.warmup = Warmup::Off;
     o.pgs_fallback = 0;
     let r = solve(&lcp, &o);
     assert_eq!(r.status, Status::Converged, "{:?}", r.stages);

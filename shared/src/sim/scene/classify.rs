@@ -113,8 +113,8 @@ impl Scene {
             Role::Gripped(g) => Some(Anchor {
                 segment: g.segment,
                 along: g.along,
-                target: g.target(t, self.params.feed_speed),
-                velocity: Vector3::new(self.params.feed_speed, 0.0, 0.0),
+                target: g.target(t, self.params.scaled_feed_speed),
+                velocity: Vector3::new(self.params.scaled_feed_speed, 0.0, 0.0),
                 max_correction: GRIP_CORRECTION_SPEEDS * self.teeth.speed,
             }),
             Role::Carded(h) => Some(Anchor {

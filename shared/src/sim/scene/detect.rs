@@ -29,7 +29,7 @@ const NEAR_REACH: f64 = 5.0;
 impl Scene {
     /// Which fibres move relative to the feed with velocities `nu`.
     pub(super) fn moving(&self, nu: &[&DVector<f64>]) -> Vec<bool> {
-        let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
+        let feed = Vector3::new(self.params.scaled_feed_speed, 0.0, 0.0);
         nu.iter().map(|v| segment_velocities(v).any(|(sv, w)| (sv - feed).norm() > 1e-9 || w.norm() > 1e-9)).collect()
     }
 

@@ -62,8 +62,9 @@ pub struct SceneParams {
     /// linearised rows miss a rotating segment's curvature by r θ²/2 a step (≤ 0.02 d_f at
     /// `max_rotation` 0.03), so the steady overlap is about allowed + that / this fraction.
     pub contact_correction: f64,
-    /// Feed speed after the ×K scale-up, v_f,eff = Δx_K / h, mm/ms.
-    pub feed_speed: f64,
+    /// The feed speed after the ×K scale-up, v_f,eff = K v_f = Δx_K / h (the speed of the lap and
+    /// of a gripped point), mm/ms; `model::TakerIn::feed_speed` is the real v_f.
+    pub scaled_feed_speed: f64,
     /// LCP solver options.
     pub solver: SolveOptions,
     /// Solve contact islands separately.
@@ -160,7 +161,7 @@ fn lap(t: &mut Instant) -> f64 {
 impl Scene {
     /// A scene with the fibres (joint-point chains) moving with the feed.
     pub fn new(fibres: &[Vec<Vector3<f64>>], teeth: Teeth, params: SceneParams) -> Self {
-        let feed = Vector3::new(params.feed_speed, 0.0, 0.0);
+        let feed = Vector3::new(params.scaled_feed_speed, 0.0, 0.0);
         let fibres: Vec<Vec<SegmentState>> =
             fibres.iter().map(|f| super::chain::segments_from_points(f, feed)).collect();
         let n = fibres.len();
@@ -268,7 +269,7 @@ impl Scene {
     /// The largest speed relative to the feed of a segment's point (centre speed plus half a
     /// segment's length times the spin) of segments with velocities (v, ω), mm/ms.
     fn fastest_point(&self, velocities: impl Iterator<Item = (Vector3<f64>, Vector3<f64>)>) -> f64 {
-        let (l, feed) = (self.params.inertia.length, self.params.feed_speed);
+        let (l, feed) = (self.params.inertia.length, self.params.scaled_feed_speed);
         velocities.map(|(v, w)| Vector3::new(v.x - feed, v.y, v.z).norm() + 0.5 * l * w.norm()).fold(0.0, f64::max)
     }
 

@@ -7,12 +7,11 @@ use nalgebra::{DVector, Vector3};
 use smallvec::smallvec;
 
 use super::{lap, Scene};
-use crate::lcp::policy::solve_warm;
-use crate::lcp::report::{MethodUsed, Stage, Termination};
-use crate::lcp::{Method, SolveReport, Status};
+use crate::lcp::policy::solve_operator;
+use crate::lcp::SolveReport;
 use crate::sim::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms, Impulse};
 use crate::sim::chain::{chain_dynamics_into, segment_velocities, velocity_vector, ChainDynamics};
-use crate::sim::contact_pgs;
+use crate::sim::contact_pgs::ContactOperator;
 use crate::sim::islands::{cone_excess, island_is_static, islands};
 use crate::sim::projection::{ContactKey, Looked};
 use crate::sim::roles::Role;
@@ -43,7 +42,7 @@ impl Scene {
     /// is left empty until a contact needs it ([`Self::ensure_dynamics`]). Written into the last
     /// step's vectors (`dynamics_buffer`), which `step_once` gives back.
     pub(super) fn dynamics(&mut self) -> Vec<ChainDynamics> {
-        let feed = Vector3::new(self.params.feed_speed, 0.0, 0.0);
+        let feed = Vector3::new(self.params.scaled_feed_speed, 0.0, 0.0);
         let mut out = std::mem::take(&mut self.dynamics_buffer);
         out.truncate(self.fibres.len());
         out.resize_with(self.fibres.len(), || ChainDynamics::given(DVector::zeros(0)));
@@ -215,9 +214,10 @@ impl Scene {
         nu
     }
 
-    /// One island's LCP: block PGS without assembling it when the policy starts with PGS run to
-    /// the tolerance (the default), else, or when that PGS fails, the assembled LCP and the
-    /// solver's policy from PGS's point. Times go to `assemble` and `solve`.
+    /// One island's LCP, by the solver's policy on the contacts' operator: block PGS without
+    /// assembling the LCP when the policy starts with PGS run to the tolerance (the default), the
+    /// assembled LCP only when that falls short or another policy needs it. Times go to
+    /// `assemble` and `solve`.
     fn solve_island(
         &mut self,
         cands: &[ContactRows],
@@ -227,49 +227,23 @@ impl Scene {
         z0: &[f64],
         clock: &mut Instant,
     ) -> SolveReport {
-        let o = &self.params.solver;
-        let mut z0 = z0.to_vec();
-        let mut prior = Vec::new();
-        if o.method == Method::Auto && o.pgs_warmup > 0 && o.pgs_warmup_contraction >= 1.0 {
-            let mf = contact_pgs::solve_in(&mut self.pgs, cands, island, terms, offsets, &z0, o.tol, o.pgs_warmup);
-            let seconds = lap(clock);
-            self.times.solve += seconds;
-            let stage = Stage {
-                method: MethodUsed::Pgs,
-                iterations: mf.sweeps,
-                termination: if mf.error <= o.tol { Termination::Converged } else { Termination::MaxIterations },
-                error: mf.error,
-                seconds,
-            };
-            if mf.error <= o.tol {
-                return SolveReport {
-                    n: mf.z.len(),
-                    status: Status::Converged,
-                    error: mf.error,
-                    tol: o.tol,
-                    method: MethodUsed::Pgs,
-                    iterations: mf.sweeps,
-                    stages: vec![stage],
-                    seconds,
-                    z: mf.z,
-                };
-            }
-            prior.push(stage);
-            z0 = mf.z;
-        }
-        let lcp = assemble(cands, island, terms, offsets);
-        self.times.assemble += lap(clock);
         // A solve may take no longer than the case has left.
-        let mut o = *o;
+        let mut o = self.params.solver;
         if let Some(left) = self.budget.remaining_s() {
             o.time_limit = Some(o.time_limit.map_or(left, |t| t.min(left)));
         }
-        let mut r = solve_warm(&lcp, &z0, &o);
-        self.times.solve += lap(clock);
-        if !prior.is_empty() {
-            prior.append(&mut r.stages);
-            r.stages = prior;
-        }
+        let mut assembling = 0.0;
+        let mut assemble_lcp = || {
+            let t = Instant::now();
+            let lcp = assemble(cands, island, terms, offsets);
+            assembling += t.elapsed().as_secs_f64();
+            lcp
+        };
+        let (mut op, scratch) = ContactOperator::new(&mut self.pgs, cands, island, terms, offsets);
+        let r = solve_operator(&mut op, scratch, &mut assemble_lcp, z0, &o);
+        let total = lap(clock);
+        self.times.assemble += assembling;
+        self.times.solve += total - assembling;
         r
     }
 }

@@ -1,10 +1,10 @@
-//! Seeded synthetic friction LCPs of the form MODEL.md §7 produces, for tests and benchmarks
-//! before the scene exists.
+//! Seeded synthetic friction LCPs of the form a scene's sub-step produces (`docs/model.md`,
+//! "Contact and the LCP"), for the solver's tests and benchmarks (`tuftsweep lcp bench`).
 //!
 //! Random chains of three rigid 1 mm segments (polyester: 0.156 µg, radius 6 µm; units mm, ms,
 //! µg) joined by spherical joints, with random capsule contacts between segments of nearby
-//! fibres. The joints are eliminated per fibre (A_f = M⁻¹ − M⁻¹Gᵀ(G M⁻¹ Gᵀ)⁻¹G M⁻¹, spin about a
-//! segment's own axis dropped as MODEL.md §10 allows), the contact rows J give the Delassus
+//! fibres. The joints (and a grip's or card's anchor, rigid here) are eliminated per fibre by the
+//! scene's own [`super::chain::chain_dynamics`], the contact rows J give the Delassus
 //! matrix W = J A Jᵀ, and the Stewart–Trinkle / Anitescu–Potra LCP in z = per contact
 //! `[p_n, β_1..β_nd, γ]` is
 //!
@@ -18,8 +18,9 @@
 //! sparse LU fills little. With many contacts per fibre W is rank-deficient (more contact rows
 //! than the 12 free velocities of a 3-segment chain), as in a dense tuft.
 
-use nalgebra::{DMatrix, Matrix3, SMatrix, SVector, Vector3};
+use nalgebra::{SMatrix, SVector, Vector3};
 
+use super::chain::{chain_dynamics, Anchor, SegmentInertia, SegmentState};
 use crate::lcp::matrix::{CscMatrix, Matrix};
 use crate::lcp::problem::Lcp;
 use crate::lcp::Real;
@@ -115,50 +116,25 @@ fn point_row(r: &Vector3<Real>, t: &Vector3<Real>) -> [Real; 6] {
     [t.x, t.y, t.z, rt.x, rt.y, rt.z]
 }
 
-fn skew(r: &Vector3<Real>) -> Matrix3<Real> {
-    Matrix3::new(0.0, -r.z, r.y, r.z, 0.0, -r.x, -r.y, r.x, 0.0)
-}
-
 /// The constrained inverse mass of one fibre: joints eliminated, and the anchor (segment, lever
-/// from its centre) too when the fibre is gripped or carded.
-fn fibre_inverse_mass(bodies: &[Body], anchor: Option<(usize, Vector3<Real>)>) -> Mat18 {
-    let inertia = MASS * (SEGMENT_LENGTH * SEGMENT_LENGTH / 12.0 + RADIUS * RADIUS / 4.0);
-    let mut minv = Mat18::zeros();
-    for (s, b) in bodies.iter().enumerate() {
-        let o = 6 * s;
-        for k in 0..3 {
-            minv[(o + k, o + k)] = 1.0 / MASS;
-        }
-        // Spin about the segment axis dropped: (I − a aᵀ) / I⊥.
-        let rot = (Matrix3::identity() - b.axis * b.axis.transpose()) / inertia;
-        minv.fixed_view_mut::<3, 3>(o + 3, o + 3).copy_from(&rot);
-    }
-    // Joint rows: v_k + ω_k × r_k − v_{k+1} − ω_{k+1} × r_{k+1} = 0 at the shared end point.
-    let rows = 3 * (SEGMENTS - 1) + if anchor.is_some() { 3 } else { 0 };
-    let mut g = DMatrix::<Real>::zeros(rows, 18);
-    for k in 0..SEGMENTS - 1 {
-        let p = bodies[k].centre + 0.5 * SEGMENT_LENGTH * bodies[k].axis;
-        let (r1, r2) = (p - bodies[k].centre, p - bodies[k + 1].centre);
-        let rows = 3 * k;
-        g.fixed_view_mut::<3, 3>(rows, 6 * k).copy_from(&Matrix3::identity());
-        g.fixed_view_mut::<3, 3>(rows, 6 * k + 3).copy_from(&(-skew(&r1)));
-        g.fixed_view_mut::<3, 3>(rows, 6 * (k + 1)).copy_from(&(-Matrix3::identity()));
-        g.fixed_view_mut::<3, 3>(rows, 6 * (k + 1) + 3).copy_from(&skew(&r2));
-    }
-    if let Some((s, r)) = anchor {
-        // The anchored point's velocity v_s + ω_s × r is prescribed.
-        let o = 3 * (SEGMENTS - 1);
-        g.fixed_view_mut::<3, 3>(o, 6 * s).copy_from(&Matrix3::identity());
-        g.fixed_view_mut::<3, 3>(o, 6 * s + 3).copy_from(&(-skew(&r)));
-    }
-    let minv_d = DMatrix::from_column_slice(18, 18, minv.as_slice());
-    let gm = &g * &minv_d;
-    let s = &gm * g.transpose();
-    // S = G M⁻¹ Gᵀ is SPD (each row block involves a translation with mass 1/m), so the
-    // Cholesky factorisation exists; fall back to "no constraint" only if rounding defeats it.
-    let Some(chol) = s.cholesky() else { return minv };
-    let correction = gm.transpose() * chol.solve(&gm);
-    minv - Mat18::from_column_slice(correction.as_slice())
+/// from its centre along the axis) too when the fibre is gripped or carded.
+fn fibre_inverse_mass(bodies: &[Body], anchor: Option<(usize, Real)>) -> Mat18 {
+    let segs: Vec<SegmentState> = bodies
+        .iter()
+        .map(|b| SegmentState { centre: b.centre, axis: b.axis, v: Vector3::zeros(), w: Vector3::zeros() })
+        .collect();
+    let inertia = SegmentInertia {
+        mass: MASS,
+        inertia_perp: MASS * (SEGMENT_LENGTH * SEGMENT_LENGTH / 12.0 + RADIUS * RADIUS / 4.0),
+        length: SEGMENT_LENGTH,
+    };
+    let anchor = anchor.map(|(segment, along)| {
+        let at = bodies[segment].centre + along * bodies[segment].axis;
+        Anchor { segment, along, target: at, velocity: Vector3::zeros(), max_correction: f64::INFINITY }
+    });
+    // Only A matters here (the free velocities are drawn below): a rigid anchor, no drift.
+    let d = chain_dynamics(&segs, &inertia, anchor.as_ref(), 1.0, 0.0, 0.0);
+    Mat18::from_column_slice(d.a.as_slice())
 }
 
 /// Generates one friction LCP.
@@ -189,9 +165,9 @@ pub fn friction_lcp(p: &FrictionParams) -> FrictionLcp {
     for chain in bodies.chunks(SEGMENTS) {
         let u = rng.uniform();
         let s = rng.below(SEGMENTS);
-        let lever = rng.range(-0.5, 0.5) * SEGMENT_LENGTH * chain[s].axis;
+        let along = rng.range(-0.5, 0.5) * SEGMENT_LENGTH;
         if u < p.gripped + p.carded {
-            a.push(fibre_inverse_mass(chain, Some((s, lever))));
+            a.push(fibre_inverse_mass(chain, Some((s, along))));
             vel.push(if u < p.gripped { feed } else { Vector3::new(TOOTH_SPEED, 0.0, 0.0) });
         } else {
             a.push(fibre_inverse_mass(chain, None));
