@@ -84,8 +84,8 @@ fn bad_input_exits_2_naming_the_file_and_line() {
     assert_eq!(out.status.code(), Some(2));
 }
 
-/// The Siconos collection, when `TUFTSWEEP_LCP_PROBLEMS` points at it (CI sets it to
-/// ../shared/lcp-problems/siconos): every feasible problem to 1e-8, the infeasible one reported.
+/// The Siconos collection, when `TUFTSWEEP_LCP_PROBLEMS` points at a copy of it (CI sets it):
+/// every feasible problem to 1e-8, the infeasible one reported.
 #[test]
 fn siconos_collection_when_available() {
     let Some(dir) = std::env::var_os("TUFTSWEEP_LCP_PROBLEMS") else {

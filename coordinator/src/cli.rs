@@ -70,7 +70,7 @@ enum Command {
         #[command(subcommand)]
         command: LcpCommand,
     },
-    /// Check MODEL.md §9's trends (W falls with speed, rises with gauge) over all layers of a few
+    /// Check docs/model.md §9's trends (W falls with speed, rises with gauge) over all layers of a few
     /// tufts; exits 1 when a trend does not hold.
     Trends {
         /// Tufts (0..N).
@@ -182,7 +182,7 @@ enum LcpCommand {
     /// Exits 1 if a feasible problem is not solved to the tolerance or an infeasible one is not
     /// reported infeasible.
     Check {
-        /// The folder (e.g. ../shared/lcp-problems/siconos).
+        /// The folder (e.g. a copy of the Siconos collection).
         dir: PathBuf,
         /// Natural-map error tolerance.
         #[arg(long, default_value_t = 1e-8, value_parser = input::lcp_tol)]

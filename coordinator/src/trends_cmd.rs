@@ -1,4 +1,4 @@
-//! `tuftsweep trends`: MODEL.md §9's two trends over the layers of a few tufts, in-process.
+//! `tuftsweep trends`: docs/model.md §9's two trends over the layers of a few tufts, in-process.
 //!
 //! Mean W at 900 rpm must be below mean W at 500 rpm (8 thou), and mean W at 16 thou above mean
 //! W at 8 thou (700 rpm). Exit status 1 when a trend does not hold: that is a finding about the
@@ -191,7 +191,7 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     }
     if !(speed_ok && gauge_ok) {
         anyhow::bail!(
-            "a trend of MODEL.md §9 does not hold over {tufts} tufts × layers {} (see the table)",
+            "a trend of docs/model.md §9 does not hold over {tufts} tufts × layers {} (see the table)",
             describe_layers(&list)
         );
     }

@@ -1,5 +1,5 @@
 //! A counting global allocator for the tests: the allocations this thread has made, so a test
-//! can show that a loop allocates nothing once its buffers have grown (SOLVER.md; issue 5's
+//! can show that a loop allocates nothing once its buffers have grown (docs/solver.md; issue 5's
 //! "keep the inner loops allocation-free"). Tests run on parallel threads, so the count is per
 //! thread. The library's unit tests have it as `#[cfg(test)] mod alloc_count`; an integration
 //! test includes this file with `#[path]` (`tests/no_alloc.rs`).

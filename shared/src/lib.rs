@@ -1,6 +1,7 @@
-//! tuftsweep's library: the numerics (LCP solvers), and, in later stages, the fibre physics,
-//! statistics and wire types. The binaries (`tuftsweep`, `tuftsweep-worker`) stay thin and
-//! call into this crate.
+//! tuftsweep's library: every piece of numerics (the LCP solver), physics (the fibre scene, one
+//! case end to end, virtual tufts), statistics, the sweep's plan and journal, and the wire types;
+//! the binaries (`tuftsweep`, `tuftsweep-worker`) stay thin and call into it. ARCHITECTURE.md
+//! draws its modules and their dependencies; docs/model.md is the model they implement.
 
 #[cfg(test)]
 mod alloc_count;

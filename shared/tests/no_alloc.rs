@@ -1,4 +1,4 @@
-//! The FB Newton iteration loop must not allocate (SOLVER.md): count the allocations of a solve
+//! The FB Newton iteration loop must not allocate (docs/solver.md): count the allocations of a solve
 //! with a counting global allocator, after a first solve has sized every buffer.
 
 use shared::lcp::fb_newton::{FbNewton, NewtonParams};
@@ -47,7 +47,7 @@ fn simplicial_sparse_newton_iterations_allocate_at_most_a_few_times() {
         assert!(iterations >= 3, "too easy a problem to test the loop ({iterations} iterations)");
         eprintln!("{per_fibre} contacts per fibre: {allocs} allocations in {iterations} iterations");
         assert!(allocs < iterations.min(4), "{allocs} allocations in a solve of {iterations} iterations");
-        // For the record (BENCHMARKS.md), not asserted: faer's own choice, which is supernodal on
+        // For the record (docs/notes/2026-12-13-lcp-solver.md), not asserted: faer's own choice, which is supernodal on
         // the dense-contact pattern.
         let (allocs, iterations) = allocations_of_second_solve(&lcp, Factorisation::Sparse);
         eprintln!("  faer's choice: {allocs} allocations in {iterations} iterations");

@@ -30,7 +30,7 @@ pub const CONTROL: &str = "control";
 /// 700/8 6/16, 900/8 0/30) took 4.6–5.0× their 1e-7 time at 1e-8; at 1e-10 the one case
 /// measured took 26× and 3 of its solves still ended above 1e-10. In the study's 18 cases every
 /// 1e-8 solve converged (99 by a fall-back), and 1e-7 against 1e-8 moved W by the chaos floor
-/// (11.1 pp RMS a case) and the pooled mean by +1.4 ± 2.7 pp (BENCHMARKS.md, "The reference at
+/// (11.1 pp RMS a case) and the pooled mean by +1.4 ± 2.7 pp (docs/notes/2026-12-22-work-precision.md, "The reference at
 /// 1e-8").
 pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 
@@ -41,7 +41,7 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 /// force, to the bit). The rotation limit is the knob whose effect on mean W is
 /// resolved: halving 0.0075 rad moved mean W by −2.6 ± 0.5 pp at 500/8, and halving the
 /// default, 0.00375, to the reference's 0.001875 (at 2× the steps) moved it by −0.4 ± 0.4 there
-/// (BENCHMARKS.md, "The default rotation limit: 0.00375").
+/// (docs/notes/2026-12-22-work-precision.md, "The default rotation limit: 0.00375").
 fn reference(c: &mut CaseConfig) {
     c.solver.tol = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;

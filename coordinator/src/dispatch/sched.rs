@@ -1,4 +1,4 @@
-//! The sweep's scheduler: a pure state machine (STYLE.md). Events come in (a worker's hello or
+//! The sweep's scheduler: a pure state machine (ARCHITECTURE.md). Events come in (a worker's hello or
 //! outcome, a worker gone, a tick, a stop request), actions go out (assign, no more work,
 //! persist, start or kill a worker, done). No IPC and no clock: the time is passed in.
 //!

@@ -193,7 +193,7 @@ fn print_tables(plan: &Plan, rows: &[Row]) -> anyhow::Result<()> {
     let d = Warmup::GENERAL;
     writeln!(
         out,
-        "{} seeded friction LCPs, {}–{} unknowns, seed {}, time limit {} s per solve; `auto` is the default policy (PGS warm-up {} sweeps), `newton-first` the same with no warm-up\n",
+        "{} seeded friction LCPs, {}–{} unknowns, seed {}, time limit {} s per solve; `auto` is the policy for LCPs in general (PGS warm-up while it contracts, {} sweeps at most), `newton-first` the same with no warm-up\n",
         plan.count, plan.min_n, plan.max_n, plan.seed, plan.time_limit, d.max_sweeps()
     )?;
     for warm in [false, true] {

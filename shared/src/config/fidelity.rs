@@ -1,10 +1,10 @@
-//! The fidelity knobs of MODEL.md §8.
+//! The fidelity knobs of docs/model.md §8.
 
 use serde::{Deserialize, Serialize};
 
 use super::{check, check_fields, ConfigError, Fields, Range};
 
-/// The "model only what the scene needs" rules (MODEL.md §8); each can be switched off.
+/// The "model only what the scene needs" rules (docs/model.md §8); each can be switched off.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Reductions {
@@ -51,16 +51,14 @@ pub struct Fidelity {
     /// A sub-step split into k steps uses this / k per step, or what two of the fastest points
     /// can close in the step if that is more.
     pub contact_margin_mm: f64,
-    /// Baumgarte drift correction γ_B of joints, grips and cards [0.2, R].
+    /// Baumgarte drift correction γ_B of the joints [0.2, R] (grips and cards close their whole
+    /// error in a step, at a bounded speed: docs/model.md §6).
     pub baumgarte: f64,
     /// Two fibres touch when some segment pair has gap ≤ this × d_f [0.05, P].
     pub touching_tolerance: f64,
-    /// Largest turn of a segment in one step, rad [0.00375, R]: a sub-step is split into equal
-    /// steps so that none turns more (carded fibres whip about their hook at up to ~100 rad/ms).
-    /// Mean W falls with it until about 0.00375: at 500/8, halving 0.0075 moved mean W by −2.6 ±
-    /// 0.5 pp and halving 0.00375 by −0.4 ± 0.4 (2× the steps); see BENCHMARKS.md, "The default
-    /// rotation limit: 0.00375", for the other points. Measured on tuft 0, layer 50: 0.1 gave
-    /// overlaps of 0.56 d_f.
+    /// Largest turn of a segment in one step, rad [0.00375, R: where mean W settles,
+    /// docs/decisions.md]: a sub-step is split into equal steps so that none turns more (carded
+    /// fibres whip about their hook at up to ~100 rad/ms).
     pub max_rotation_rad: f64,
     /// Steps at most per sub-step [512, R]: with the rotation limit, the cap holds up to a spin
     /// of 512 × 0.00375 rad per sub-step (about 68 rad/ms at 500 rpm).
@@ -71,11 +69,9 @@ pub struct Fidelity {
     pub anchor_compliance: f64,
     /// A step closes a card's position error with a correction velocity; split, that velocity
     /// moves the fibre in the step but is not kept as its velocity after it [true, R: a split
-    /// impulse, as in Box2D's and Bullet's position correction]. Kept, the correction becomes
-    /// kinetic energy: a card whose hooked point a contact holds off turns it into spin step after
-    /// step (two carded fibres on one tooth whirled at up to 90 rad/ms; BENCHMARKS.md, "A card's
-    /// correction kept out of the velocities"). A grip keeps its correction: split, a grip tugged
-    /// by carded neighbours was dragged further (8.1 µm, against 5.9 kept).
+    /// impulse, as in Box2D's and Bullet's position correction; docs/decisions.md]. Kept, the
+    /// correction becomes kinetic energy: a card whose hooked point a contact holds off turns it
+    /// into spin step after step. A grip keeps its correction.
     pub split_card_correction: bool,
     /// Overlap left uncorrected, as a fraction of d_f [0.01, R].
     pub allowed_overlap: f64,

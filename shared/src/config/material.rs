@@ -4,7 +4,7 @@ use serde::{Deserialize, Serialize};
 
 use super::{check_fields, ConfigError, Fields, Range};
 
-/// The materials of MODEL.md §5.
+/// The materials of docs/model.md §5.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum MaterialPreset {
@@ -30,7 +30,7 @@ pub struct MaterialProps {
 }
 
 impl MaterialPreset {
-    /// The preset's properties (MODEL.md §5 table).
+    /// The preset's properties (docs/model.md §5 table).
     pub fn props(self) -> MaterialProps {
         match self {
             MaterialPreset::Polyester => MaterialProps { dtex: 1.56, density_g_cm3: 1.38, friction: 0.25 },

@@ -2,7 +2,7 @@
 //!
 //! One struct per concern — [`Machine`], [`Material`], [`TuftParams`], [`SolverParams`],
 //! [`Fidelity`] — every field documented with its unit, its default and where the default comes
-//! from: **[P]** the paper, **[C]** classical, **[R]** our reconstruction (MODEL.md's tags).
+//! from: **[P]** the paper, **[C]** classical, **[R]** our reconstruction (docs/model.md's tags).
 //! User-facing units (rpm, thou, dtex, degrees) live here and only here; the physics reads SI-ish
 //! model units (mm, ms, µg) through the derived quantities of `model`.
 //!

@@ -1,4 +1,4 @@
-//! The virtual tuft generator's parameters (MODEL.md §10).
+//! The virtual tuft generator's parameters (docs/model.md §10).
 
 use serde::{Deserialize, Serialize};
 

@@ -1,7 +1,7 @@
 //! Uniform-grid broad phase [C]: every segment's bounding box, padded by its radius plus the
 //! contact margin, is entered into the grid cells it overlaps; two segments are a candidate pair
 //! when their padded boxes overlap. A pair is reported once: a query marks the boxes it has met. Segments of one
-//! fibre that share a joint (adjacent) are never paired (MODEL.md §7). Output is sorted: the same
+//! fibre that share a joint (adjacent) are never paired (docs/model.md §7). Output is sorted: the same
 //! scene gives the same pairs in the same order. [`all_pairs`] is what a scene without a broad
 //! phase uses instead: every such pair.
 
@@ -152,8 +152,8 @@ pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell:
 
 /// Up to this many active segments, each is tested against every box rather than through a grid:
 /// building the grid costs more than a few dozen direct queries (the near list's refreshes look
-/// for a few dozen of a tuft's 600 segments a step). What that saved is in BENCHMARKS.md, "A
-/// cheaper step"; 64 itself is a round choice above those few dozen, not a tuned value.
+/// for a few dozen of a tuft's 600 segments a step). What that saved is in
+/// docs/notes/2026-12-22-work-precision.md, "A cheaper step"; 64 itself is a round choice above those few dozen, not a tuned value.
 const DIRECT_QUERIES: usize = 64;
 
 /// The pairs of `candidate_pairs_of`, unsorted, by testing each active box against every box.

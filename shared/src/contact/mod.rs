@@ -1,4 +1,4 @@
-//! Contact detection (MODEL.md §7): a broad phase that proposes segment pairs, a near-pair list
+//! Contact detection (docs/model.md §7): a broad phase that proposes segment pairs, a near-pair list
 //! kept across steps on top of it, then the narrow phase (`geometry::capsule_gap`) on those.
 
 pub mod broad_phase;

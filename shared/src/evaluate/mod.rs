@@ -1,4 +1,4 @@
-//! The end of a case (MODEL.md §8): which fibres touch, the assemblies, the carded tuftlet and
+//! The end of a case (docs/model.md §8): which fibres touch, the assemblies, the carded tuftlet and
 //! its weight percentage W.
 
 pub mod assemblies;

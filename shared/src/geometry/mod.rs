@@ -1,6 +1,6 @@
 //! Geometry: the closest points of two segments, and the capsule gap and contact normal built on them.
 //!
-//! This module depends on nothing else in the crate (STYLE.md's dependency rule: `contact` will build on
+//! This module depends on nothing else in the crate (ARCHITECTURE.md's dependency rule: `contact` will build on
 //! `geometry`, never the reverse), so it defines its own [`Real`] rather than borrowing `lcp`'s; the two
 //! are the same `f64`. Vectors are `nalgebra::Vector3<Real>`.
 

@@ -386,7 +386,7 @@ mod tests {
     }
 
     proptest! {
-        // A fixed seed: the cases are the same on every run (STYLE.md).
+        // A fixed seed: the cases are the same on every run.
         #![proptest_config(ProptestConfig { cases: 256, rng_seed: RngSeed::Fixed(0x5e6), ..ProptestConfig::default() })]
 
         #[test]

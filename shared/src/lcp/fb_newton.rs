@@ -1,4 +1,4 @@
-//! Fischer–Burmeister semismooth Newton (the paper's method), as SOLVER.md specifies it.
+//! Fischer–Burmeister semismooth Newton (the paper's method), as docs/solver.md specifies it.
 //!
 //! φ(a, b) = √(a² + b²) − a − b, Φ_i = φ(z_i, w_i), merit ψ = ½‖Φ‖². Newton system
 //! H d = −Φ with H = diag(D_a) + diag(D_b) M; at degenerate indices (z_i = w_i = 0) the element of

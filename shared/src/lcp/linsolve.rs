@@ -2,14 +2,14 @@
 //!
 //! Dense partial-pivot LU for small or dense problems; sparse LU for large sparse ones, with the
 //! symbolic factorisation computed once per pattern (the pattern of M plus the diagonal) and
-//! only the numeric factorisation redone per Newton iteration (SOLVER.md's measurements: dense LU
+//! only the numeric factorisation redone per Newton iteration (docs/solver.md; measured in docs/notes/2026-12-13-lcp-solver.md: dense LU
 //! to ~1000 unknowns, sparse beyond when the coupling is local; on the generator's friction
-//! problems sparse wins from a few hundred unknowns, BENCHMARKS.md). Every solve checks its residual, so a
+//! problems sparse wins from a few hundred unknowns, docs/notes/2026-12-13-lcp-solver.md). Every solve checks its residual, so a
 //! near-singular H is reported as singular on both paths. All scratch is allocated when the
 //! solver is built; the dense path never allocates in `solve`. faer's simplicial sparse LU keeps
 //! its buffers in `NumericLu` and grows them only when a pivot sequence needs more fill than any
 //! before; its supernodal LU (which faer picks for denser patterns, and which is 5–7× faster
-//! there, BENCHMARKS.md) allocates contribution blocks in every factorisation. The policy takes
+//! there, docs/notes/2026-12-13-lcp-solver.md) allocates contribution blocks in every factorisation. The policy takes
 //! faer's choice; `Factorisation::SparseSimplicial` forces the allocation-free path.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -29,7 +29,7 @@ use crate::lcp::Real;
 pub(crate) struct Singular;
 
 /// Problems up to this size always use dense LU. Measured (`cargo bench -p shared --bench lcp`,
-/// group newton_5_iterations, BENCHMARKS.md): dense is faster at n = 120 (1.6× on a 17 % full M,
+/// group newton_5_iterations, docs/notes/2026-12-13-lcp-solver.md): dense is faster at n = 120 (1.6× on a 17 % full M,
 /// 7× on a 53 % full one), sparse at n = 600 (3.5× at 3 % fill, 1.6× at 12 %) and beyond.
 const DENSE_MAX_N: usize = 200;
 /// Above `DENSE_MAX_N`, dense LU is still used when M has more than this fraction of entries.

@@ -1,6 +1,6 @@
 //! Linear complementarity problems: find z ≥ 0 with w = M z + q ≥ 0 and zᵀw = 0.
 //!
-//! This module solves *an* LCP and knows nothing of fibres (STYLE.md's dependency rule). It has
+//! This module solves *an* LCP and knows nothing of fibres (ARCHITECTURE.md's dependency rule). It has
 //! problem types ([`Lcp`], [`Matrix`]), readers for the Siconos and Matrix Market formats
 //! ([`io`]), three methods — Fischer–Burmeister semismooth Newton ([`fb_newton`]), Lemke's
 //! complementary pivoting ([`lemke`]) and projected Gauss–Seidel ([`pgs`]) — the solve policy that

@@ -1,6 +1,6 @@
 //! The solve policy: a correct answer on hard problems, fast where Newton works.
 //!
-//! `auto` (SOLVER.md): (0) a few projected Gauss–Seidel sweeps as Newton's warm start (cheap:
+//! `auto` (docs/solver.md): (0) a few projected Gauss–Seidel sweeps as Newton's warm start (cheap:
 //! one pass over M each; `pgs_warmup`, 0 turns it off); (1) FB Newton; (2) on failure, proximal-point FB
 //! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) a long
 //! PGS run polished by Newton (`pgs_fallback`, cheap, uncertified); (4) Lemke
@@ -41,7 +41,7 @@ pub enum Method {
 /// The PGS warm-up of `auto`, before Newton.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Warmup {
-    /// None: Newton first (SOLVER.md's policy, literally).
+    /// None: Newton first (the paper's order, literally).
     Off,
     /// PGS runs to the tolerance, to divergence or to `max_sweeps` sweeps, then Newton and the
     /// other fall-backs. On scene LCPs (≈ 5000 unknowns, a tuft's contact network) one FB Newton

@@ -76,7 +76,7 @@ impl Lcp {
         self.m.mul_add(z, &self.q, w);
     }
 
-    /// ‖q‖₂ floored at 1: the denominator of the natural-map error (SOLVER.md).
+    /// ‖q‖₂ floored at 1: the denominator of the natural-map error (docs/solver.md).
     pub fn error_scale(&self) -> Real {
         norm2(&self.q).max(1.0)
     }

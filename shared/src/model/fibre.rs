@@ -1,4 +1,4 @@
-//! A fibre's physical properties in model units (MODEL.md §5) [C].
+//! A fibre's physical properties in model units (docs/model.md §5) [C].
 //!
 //! λ = dtex × 0.1 µg/mm; d_f = √(4λ / (πρ)) with ρ in µg/mm³ (1 g/cm³ = 1000 µg/mm³);
 //! segment mass m = λ l; rod inertia I⊥ = m (l²/12 + r²/4), I∥ = m r²/2.
@@ -65,7 +65,7 @@ mod tests {
     use super::*;
     use crate::config::MaterialPreset;
 
-    /// MODEL.md §5: d_f ≈ 12 µm (polyester, viscose), 11.8 µm (cotton); I∥/I⊥ ≈ 2e-4.
+    /// docs/model.md §5: d_f ≈ 12 µm (polyester, viscose), 11.8 µm (cotton); I∥/I⊥ ≈ 2e-4.
     #[test]
     fn diameters_and_inertia_ratio_match_model_md() {
         let d = |p: MaterialPreset| FibreProps::new(&p.props(), 1.0).diameter * 1000.0;

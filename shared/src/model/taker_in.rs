@@ -1,4 +1,4 @@
-//! The geometry and timing of one parameter point (MODEL.md §2–§3).
+//! The geometry and timing of one parameter point (docs/model.md §2–§3).
 //!
 //! Surface speeds [C]: v_t = π D_t N_t / 60, v_f = π D_f N_fr / 60. Layers [P/R]: z_k = k d / N_L.
 //! A layer below the gauge is not carded [P]. Gripping distance [R, the paper's eq. (1) is lost]:
@@ -108,7 +108,7 @@ mod tests {
         TakerIn::new(&Machine { taker_in_speed_rpm: rpm, gauge_thou: thou, ..Machine::default() })
     }
 
-    /// MODEL.md §2–§3's numbers: v_f = 2.388 mm/s, v_t = 4.948 mm/ms and Δx_K = 0.193 mm at 700 rpm.
+    /// docs/model.md §2–§3's numbers: v_f = 2.388 mm/s, v_t = 4.948 mm/ms and Δx_K = 0.193 mm at 700 rpm.
     #[test]
     fn speeds_and_column_advance_match_model_md() {
         let t = at(700.0, 8.0);
@@ -130,7 +130,7 @@ mod tests {
             assert_eq!(t.layer(16, 4.3) != Layer::BelowGauge, carded, "{thou} thou");
             assert!(matches!(t.layer(50, 4.3), Layer::Carded { .. }), "{thou} thou");
         }
-        // 20 % of layers below the gauge at 8 thou, 40 % at 16 thou [P, MODEL.md §3].
+        // 20 % of layers below the gauge at 8 thou, 40 % at 16 thou [P, docs/model.md §3].
         let below = |thou| (1..=50).filter(|&k| at(700.0, thou).layer(k, 4.3) == Layer::BelowGauge).count();
         assert_eq!((below(8.0), below(16.0)), (10, 20));
     }
@@ -146,7 +146,7 @@ mod tests {
     }
 
     /// n over the paper's nine points and all carded layers, for a tuft as long as the default
-    /// generator box (4.3 mm; the real L comes from each generated tuft): 5–15, MODEL.md's "≈ 5–14".
+    /// generator box (4.3 mm; the real L comes from each generated tuft): 5–15, the paper's "5–14".
     #[test]
     fn tooth_columns_over_the_paper_s_points() {
         let points = [

@@ -1,4 +1,4 @@
-//! The sweep's wire protocol over iceoryx2: the only module that uses iceoryx2 (STYLE.md).
+//! The sweep's wire protocol over iceoryx2: the only module that uses iceoryx2 (ARCHITECTURE.md).
 //!
 //! - `wire` — the `#[repr(C)]` zero-copy payloads: a worker's [`WorkerRequest`] (hello, or the
 //!   outcomes of its last assignment, which is also "ready for the next"), the coordinator's

@@ -194,7 +194,7 @@ pub fn event_service(
 
 /// Runs `f` until it succeeds, retrying errors that concurrent creation or cleanup cause
 /// (`ServiceInCorruptedState`, `IsMarkedForDestruction`, `SystemInFlux`, a service being
-/// created by another process: SWEEP.md, iceoryx2 #1578) for up to about 2 s.
+/// created by another process: iceoryx2 #1578) for up to about 2 s.
 pub fn open_with_retry<T, E: Debug>(what: &str, mut f: impl FnMut() -> Result<T, E>) -> Result<T, ProtocolError> {
     const TRANSIENT: [&str; 6] =
         ["Corrupted", "MarkedForDestruction", "InFlux", "IsBeingCreated", "AlreadyExists", "HangsInCreation"];
@@ -220,7 +220,7 @@ pub fn open_with_retry<T, E: Debug>(what: &str, mut f: impl FnMut() -> Result<T,
 /// Removes the resources of the run's dead nodes (a crashed earlier coordinator of the same run,
 /// SIGKILLed workers) and returns how many nodes were cleaned. iceoryx2 removes both the shared
 /// memory (`/dev/shm/<prefix>*`) and the node files under its root path, never one without the
-/// other (SWEEP.md, #601). A node that cannot be cleaned now is left for a later call.
+/// other (iceoryx2 #601). A node that cannot be cleaned now is left for a later call.
 pub fn remove_stale_nodes(config: &Config) -> Result<usize, ProtocolError> {
     let mut dead = Vec::new();
     Node::<Ipc>::list(config, |state| {

@@ -1,4 +1,4 @@
-//! The contact LCP of one sub-step (MODEL.md §7) [C: Stewart–Trinkle 1996, Anitescu–Potra 1997].
+//! The contact LCP of one sub-step (docs/model.md §7) [C: Stewart–Trinkle 1996, Anitescu–Potra 1997].
 //!
 //! With the bilateral rows eliminated per fibre (`chain`), ν⁺_f = ν_free,f + A_f p_f. A contact
 //! between segments of fibres f₁ and f₂ has a normal row and n_d friction rows (a polyhedral cone
@@ -13,7 +13,7 @@
 //!
 //! φ̃ is the gap for a speculative contact (φ ≥ 0: the pair may close it in this step, no more);
 //! an overlap within `allowed` is kept, not pushed out (pushing out at φ/h injects momentum that
-//! persists); a deeper one is corrected by the fraction `baumgarte` per step [R].
+//! persists); a deeper one is corrected by the fraction `contact_correction` per step [R].
 
 use nalgebra::{DMatrix, DVector, Vector3};
 use smallvec::SmallVec;

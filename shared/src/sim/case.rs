@@ -1,4 +1,4 @@
-//! One case end to end (MODEL.md §3, §8): a parameter point, a virtual tuft and a layer → the
+//! One case end to end (docs/model.md §3, §8): a parameter point, a virtual tuft and a layer → the
 //! carded tuftlet's weight percentage W.
 //!
 //! Placement [R]: the tuft is translated so that its largest x is x₀ = L_x and it is centred in

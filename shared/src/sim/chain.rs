@@ -1,7 +1,7 @@
-//! One fibre as a chain of rigid segments joined by spherical joints (MODEL.md §5–§7).
+//! One fibre as a chain of rigid segments joined by spherical joints (docs/model.md §5–§7).
 //!
 //! A segment has 6 velocities `(v, ω)` about its centre. Its spin about its own axis is dropped
-//! as a degree of freedom [R, MODEL.md §10 allows it]: the rotational inverse inertia is
+//! as a degree of freedom [R, docs/model.md §10 allows it]: the rotational inverse inertia is
 //! `(I − a aᵀ) / I⊥`, so the axial inertia (I∥/I⊥ ≈ 2e-4, the term that made MuJoCo blow up)
 //! never enters. The bilateral rows `G ν⁺ = b` — joints, and the grip or card anchor when the
 //! fibre has one — are eliminated here, per fibre (a Schur complement, S = G M⁻¹ Gᵀ ≤ 9 × 9):

@@ -3,7 +3,7 @@
 //! gripped and hooked at once at the CF = EG boundary; whole cases at hard settings (a dense
 //! tuft, the fastest taker-in, the smallest scale-up). Each must end with no NaN and no panic,
 //! every solve converged, and the scene's invariants held. What they measured is printed with
-//! `--nocapture` (BENCHMARKS.md, "Hard scenes").
+//! `--nocapture` (docs/notes/2026-12-18-hard-scenes.md, "Hard scenes").
 
 use nalgebra::Vector3;
 
@@ -242,7 +242,7 @@ fn a_step_that_leaves_a_deep_new_overlap_is_taken_again_finer() {
     assert!(r.invariants.penetration < 0.05, "overlap {} d_f", r.invariants.penetration);
 }
 
-/// Fibres with their physical axial inertia (I∥/I⊥ ≈ 2e-4, MODEL.md §10, where MuJoCo blew up
+/// Fibres with their physical axial inertia (I∥/I⊥ ≈ 2e-4, docs/model.md §10, where MuJoCo blew up
 /// within 15 steps): the spin about a segment's own axis is not a degree of freedom (a capsule
 /// does not change with it), so the tiny I∥ never enters. Friction at a capsule's surface
 /// pushes off its axis, which is what would spin it; a collision at μ = 1 must leave every

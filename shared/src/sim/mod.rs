@@ -1,9 +1,9 @@
-//! The simulation: the only module that wires the stages together (STYLE.md).
+//! The simulation: the only module that wires the stages together (ARCHITECTURE.md).
 //!
 //! - `chain` — one fibre's rigid segments, joints and anchor eliminated per fibre;
-//! - `roles` — held / gripped / carded / free and the CF ≥ EG rule (MODEL.md §6);
-//! - `teeth` — tooth columns and hooking (MODEL.md §4);
-//! - `assemble` — contact rows and the Stewart–Trinkle LCP (MODEL.md §7);
+//! - `roles` — held / gripped / carded / free and the CF ≥ EG rule (docs/model.md §6);
+//! - `teeth` — tooth columns and hooking (docs/model.md §4);
+//! - `assemble` — contact rows and the Stewart–Trinkle LCP (docs/model.md §7);
 //! - `contact_pgs` — block PGS on that LCP without assembling it (fibre velocities kept instead);
 //! - `islands` — contact islands, the static-island test and the cone check;
 //! - `scene` — the state and one sub-step: classify → dynamics → detect → solve → integrate,

@@ -1,9 +1,9 @@
-//! What acts on each fibre (MODEL.md §6): gripped, carded, both (the CF ≥ EG rule), free — and,
+//! What acts on each fibre (docs/model.md §6): gripped, carded, both (the CF ≥ EG rule), free — and,
 //! our addition, held.
 //!
 //! - **Held** [R]: a fibre wholly behind the gripping line (every point at x < 0) is under the
 //!   feed roller; it moves with the feed as a rigid body and is kinematic in the contact problem
-//!   (MODEL.md §2 leaves fibres behind the nip unspecified; they cannot move relative to the lap).
+//!   (docs/model.md §2 leaves fibres behind the nip unspecified; they cannot move relative to the lap).
 //! - **Gripped** [P]: the fibre crosses x = 0. The grip point G is the material point where the
 //!   chain first crosses x = 0 (in chain order) when the fibre is first gripped; it then moves
 //!   with the feed, (v_f,eff, 0, 0), its y and z kept (eq. 5 [R]). The grip ends once the fibre
@@ -13,7 +13,7 @@
 //! - **Both** [P]: with E the end on G's side and F the end on C's side (arc lengths along the
 //!   chain [R]), the fibre is carded if CF ≥ EG, else it stays gripped and the tooth does not
 //!   hook it ([`card_wins`]).
-//! - **Withdrawn** [R, MODEL.md §8's reduction]: a carded fibre that has moved clear ahead
+//! - **Withdrawn** [R, docs/model.md §8's reduction]: a carded fibre that has moved clear ahead
 //!   (in x) of every fibre still in the scene touches nothing and cannot be caught up with (the
 //!   teeth all move at v_t); it then moves rigidly with its tooth and is kinematic, so its own
 //!   whipping no longer sets the scene's step.
@@ -115,7 +115,7 @@ pub fn first_crossing(points: &[Vector3<f64>], l: f64) -> Option<(usize, f64)> {
 mod tests {
     use super::*;
 
-    /// MODEL.md §6: the card wins when the part beyond the tooth is at least the part held behind
+    /// docs/model.md §6: the card wins when the part beyond the tooth is at least the part held behind
     /// the grip, whichever end the grip is nearer.
     #[test]
     fn cf_ge_eg_rule() {

@@ -56,7 +56,7 @@ impl SolverStats {
     }
 }
 
-/// The physical invariants of MODEL.md and issue 3, as worst values over a case.
+/// The physical invariants (docs/model.md §8), as worst values over a case.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Invariants {

@@ -156,7 +156,7 @@ pub fn friction_lcp(p: &FrictionParams) -> FrictionLcp {
             start += SEGMENT_LENGTH * dir;
         }
     }
-    // Roles as in a tuft sub-step (MODEL.md §6, §11): gripped fibres held at the feed, carded
+    // Roles as in a tuft sub-step (docs/model.md §6, §11): gripped fibres held at the feed, carded
     // ones pulled by a tooth, the rest free and moving with the feed up to a small spread. The
     // free velocity ν of each fibre is a rigid translation, consistent with its constraints.
     let feed = Vector3::new(FEED_SPEED, 0.0, 0.0);

@@ -1,4 +1,4 @@
-//! The taker-in's teeth (MODEL.md §4) [P + R]: points in the x–y plane acting through the tuft's
+//! The taker-in's teeth (docs/model.md §4) [P + R]: points in the x–y plane acting through the tuft's
 //! whole thickness. Column j appears at x₀ at the start of tooth step j and moves +x at v_t;
 //! tooth m of column j sits at y = y₀ + m p_y + (j mod 2) Δy, the teeth of a column covering
 //! the tuft's y-extent plus one spacing. A segment is hooked when a tooth's path during a

@@ -5,7 +5,7 @@
 //! are resolved after each step by moving whole fibres apart (rigid translations keep the joints
 //! intact), until the tuft is one assembly in which every fibre touches another. Only outsiders
 //! move, so the assembly is never squeezed and its overlaps resolve; overlaps are resolved to zero
-//! gap, so every contact made is a touching contact (gap ≤ the tolerance of MODEL.md §8).
+//! gap, so every contact made is a touching contact (gap ≤ the tolerance of docs/model.md §8).
 //!
 //! Drawing the whole tuft together instead (an earlier option) squeezed it: measured on tufts
 //! 0–2, 4.7–5.0 contacts per fibre cost overlaps of 0.13–0.21 d_f and 45 s a tuft.

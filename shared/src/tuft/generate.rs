@@ -4,7 +4,7 @@
 //! offsets that keep it there) and its **centre of mass's (y, z) is uniform in the box's y–z
 //! cross-section**. A fibre that overlaps itself or one already placed is drawn again.
 //!
-//! Why this box rule: the tuft's x-extent L sets how many tooth columns card it (MODEL.md §3), so
+//! Why this box rule: the tuft's x-extent L sets how many tooth columns card it (docs/model.md §3), so
 //! L must be the box's length; a fibre is ~2.3 mm long in x and fits. Confining y and z as well
 //! would reject almost every draw (a 3 mm fibre at κ = 3 spans ~1 mm in y and z against a
 //! 0.35 mm-thick box), so there only the fibre's centre is confined, and its ends form the tuft's
@@ -116,7 +116,7 @@ fn overlaps(
 
 /// Generates tuft `index` (0-based) of the parameter set: placement, then compaction (gap
 /// closing, then outsiders pulled in) until the tuft is one touching assembly. `radius` is the
-/// fibre radius and `touching` the touching tolerance (mm, MODEL.md §8). Bit-for-bit
+/// fibre radius and `touching` the touching tolerance (mm, docs/model.md §8). Bit-for-bit
 /// reproducible.
 pub fn generate(p: &TuftParams, index: u32, radius: f64, touching: f64) -> Result<Tuft, TuftError> {
     generate_within(p, index, radius, touching, Budget::UNLIMITED)

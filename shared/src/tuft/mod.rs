@@ -1,4 +1,4 @@
-//! Virtual tufts (MODEL.md §10) [R; the paper's generator is lost]: random crimped chains placed
+//! Virtual tufts (docs/model.md §10) [R; the paper's generator is lost]: random crimped chains placed
 //! in a box (`generate`), then compacted (`close`: near pairs brought to touching by rigid moves
 //! of whole fibres; `compact`: outsiders pulled in) until they form one touching assembly with
 //! several contacts per fibre.
@@ -34,7 +34,7 @@ pub struct Tuft {
 }
 
 impl Tuft {
-    /// The x-extent L of the tuft, mm (MODEL.md §3).
+    /// The x-extent L of the tuft, mm (docs/model.md §3).
     pub fn length(&self) -> f64 {
         let xs = self.fibres.iter().flatten().map(|p| p.x);
         let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
@@ -128,7 +128,7 @@ mod tests {
         for_case(&CaseConfig::default(), index).unwrap()
     }
 
-    /// MODEL.md §10: the generated tuft is one touching assembly (W = 100 %) with several contacts
+    /// docs/model.md §10: the generated tuft is one touching assembly (W = 100 %) with several contacts
     /// per fibre and an x-extent about the box's length, bit for bit reproducible, with no real
     /// overlap, and its fibres keep their segment lengths.
     #[test]

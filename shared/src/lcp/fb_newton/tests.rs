@@ -6,7 +6,7 @@ use crate::lcp::matrix::{DenseMatrix, Matrix};
 use crate::lcp::testing::{murty, random_p_matrix_lcp};
 
 proptest! {
-    // A fixed seed (STYLE.md): the same cases on every run.
+    // A fixed seed: the same cases on every run.
     #![proptest_config(ProptestConfig { rng_seed: RngSeed::Fixed(0xfb), ..ProptestConfig::default() })]
 
     /// φ's gradient matches central differences away from the kink at (0, 0).

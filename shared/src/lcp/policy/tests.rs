@@ -55,7 +55,7 @@ fn a_found_hard_friction_problem_is_reported_honestly() {
 }
 
 proptest! {
-    // A fixed seed (STYLE.md): the same cases on every run. A random seed found the problem above
+    // A fixed seed: the same cases on every run. A random seed found the problem above
     // in CI, which made the suite fail on one run in many.
     #![proptest_config(ProptestConfig { cases: 64, rng_seed: RngSeed::Fixed(0x1c9), ..ProptestConfig::default() })]
 

@@ -75,16 +75,17 @@ pub struct SceneParams {
     pub broad_phase: bool,
     /// Carded fibres clear ahead of the rest become kinematic ([`Role::Withdrawn`]).
     pub drop_withdrawn_fibres: bool,
-    /// Contact-set rounds at most per step [10, R].
+    /// Contact-set rounds at most per step (`fidelity.contact_rounds`).
     pub max_rounds: usize,
-    /// Largest rotation of a segment in one step, rad [0.1, R]: a sub-step is split into equal
-    /// steps so that no segment turns more than this. The joint and contact rows carry the
-    /// second-order (centripetal) term of a turning point's path, so what they miss is third
-    /// order, r θ³/6 ≈ 0.007 d_f at a segment's end.
+    /// Largest rotation of a segment in one step, rad (`fidelity.max_rotation_rad`): a sub-step is
+    /// split into equal steps so that no segment turns more than this. The joint and contact rows
+    /// carry the second-order (centripetal) term of a turning point's path, so what they miss is
+    /// third order, r θ³/6 at a segment's end.
     pub max_rotation: f64,
-    /// Steps at most per sub-step [32].
+    /// Steps at most per sub-step (`fidelity.max_splits`).
     pub max_splits: u32,
-    /// Compliance of grips and cards, as a fraction of a segment's inverse mass [0.01, R].
+    /// Compliance of grips and cards, as a fraction of a segment's inverse mass
+    /// (`fidelity.anchor_compliance`).
     pub anchor_compliance: f64,
     /// A card's correction velocity moves its fibre in a step but is not kept after it.
     pub split_card_correction: bool,
