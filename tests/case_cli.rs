@@ -98,12 +98,14 @@ fn an_anchor_error_is_closed_without_a_jerk() {
 /// than the correction's limit of one tooth speed, and the error grew step after step to 12.3 µm.
 /// A grip now closes its error at up to four tooth speeds; the cards take more of the tug, within
 /// the model's allowance of the tooth's tip radius, 20 µm. This is one of the locked assemblies
-/// (a grip and a tooth holding one clump, docs/notes/2026-12-18-hard-scenes.md) that no rule of the model resolves: the
+/// (a grip and a tooth holding one clump, docs/notes/2026-12-18-hard-scenes.md) that no rule of
+/// the model resolves: the
 /// grip and the cards share the conflict, 4.2 and 11.1 µm at model 4, 5.9 and 7.1 µm at model 5,
 /// so the grip is held to 8 µm here, not to the 5 µm invariant: what is guarded is the runaway.
 /// The case is run at the rotation limit it was found at, 0.03 rad: at 0.015 its trajectory
 /// locks differently, and the card yields instead (177 µm, grip 8.5 µm), as other locked cases
-/// of tuft 6 do at either limit (docs/notes/2026-12-22-work-precision.md, "The rotation limit's new default: 0.015").
+/// of tuft 6 do at either limit (docs/notes/2026-12-22-work-precision.md, "The rotation limit's
+/// new default: 0.015").
 #[test]
 fn a_grip_tugged_by_carded_neighbours_holds() {
     let (_dir, cfg) = config_file("tugged-grip", "[fidelity]\nmax_rotation_rad = 0.03\nmax_splits = 64\n");

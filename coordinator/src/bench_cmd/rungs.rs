@@ -23,15 +23,9 @@ pub const DEFAULT: &str = "default";
 /// rung's case RMS at or below the control's says nothing about that rung's fidelity.
 pub const CONTROL: &str = "control";
 
-/// The tightest solver tolerance of the reference. Not the 1e-10 the issue names: on a
-/// 200-fibre scene the matrix-free PGS stalls near 1e-7 (a drift between nearly redundant
-/// contacts) and the step falls back to the assembled LCP, where only Lemke's dense pivots
-/// finish. At the reference's other settings, three carded cases (500/8 tuft 7 layer 31,
-/// 700/8 6/16, 900/8 0/30) took 4.6–5.0× their 1e-7 time at 1e-8; at 1e-10 the one case
-/// measured took 26× and 3 of its solves still ended above 1e-10. In the study's 18 cases every
-/// 1e-8 solve converged (99 by a fall-back), and 1e-7 against 1e-8 moved W by the chaos floor
-/// (11.1 pp RMS a case) and the pooled mean by +1.4 ± 2.7 pp (docs/notes/2026-12-22-work-precision.md, "The reference at
-/// 1e-8").
+/// The reference's solver tolerance: the tightest at which every reference solve still converges
+/// at an affordable cost (below it the matrix-free PGS stalls on big islands and Lemke's dense
+/// pivots carry the step; docs/decisions.md, "Solver tolerance").
 pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 
 /// The reference fidelity: solver tolerance [`REFERENCE_TOLERANCE`], twice the sub-steps, 8
@@ -41,7 +35,7 @@ pub const REFERENCE_TOLERANCE: f64 = 1e-8;
 /// force, to the bit). The rotation limit is the knob whose effect on mean W is
 /// resolved: halving 0.0075 rad moved mean W by −2.6 ± 0.5 pp at 500/8, and halving the
 /// default, 0.00375, to the reference's 0.001875 (at 2× the steps) moved it by −0.4 ± 0.4 there
-/// (docs/notes/2026-12-22-work-precision.md, "The default rotation limit: 0.00375").
+/// (docs/notes/2026-12-23-default-and-cost.md, "The default rotation limit: 0.00375").
 fn reference(c: &mut CaseConfig) {
     c.solver.tol = REFERENCE_TOLERANCE;
     c.fidelity.substeps *= 2;

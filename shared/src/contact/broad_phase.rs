@@ -153,7 +153,8 @@ pub fn candidate_pairs_of(segments: &[Segment], active: &[bool], pad: f64, cell:
 /// Up to this many active segments, each is tested against every box rather than through a grid:
 /// building the grid costs more than a few dozen direct queries (the near list's refreshes look
 /// for a few dozen of a tuft's 600 segments a step). What that saved is in
-/// docs/notes/2026-12-22-work-precision.md, "A cheaper step"; 64 itself is a round choice above those few dozen, not a tuned value.
+/// docs/notes/2026-12-23-default-and-cost.md, "A cheaper step"; 64 itself is a round choice
+/// above those few dozen, not a tuned value.
 const DIRECT_QUERIES: usize = 64;
 
 /// The pairs of `candidate_pairs_of`, unsorted, by testing each active box against every box.

@@ -177,7 +177,8 @@ fn a_collision_without_the_broad_phase_is_the_same_to_the_bit() {
 
 /// A sub-step allocates per step, not per fibre, once its buffers have grown: 40 moving fibres
 /// cost fewer than 30 allocations a step more than 10 do (the scene keeps every fibre's
-/// dynamics, velocities and retry state; docs/notes/2026-12-22-work-precision.md, "Allocations in the step").
+/// dynamics, velocities and retry state; docs/notes/2026-12-23-default-and-cost.md,
+/// "Allocations in the step").
 #[test]
 fn a_step_allocates_nothing_per_fibre() {
     let allocations_of_a_step = |n: usize| {

@@ -22,7 +22,7 @@ const LINE_CONTACT_SPACING: f64 = 0.25;
 /// How far beyond the contact distance (2 r + margin) the near list looks when it is built: a
 /// segment is looked for anew once it has moved (factor − 1) / 2 of that distance. The list
 /// only narrows the search (the contacts found do not depend on it); 4–6 cost least, measured
-/// (docs/notes/2026-12-22-work-precision.md, "A cheaper step").
+/// (docs/notes/2026-12-23-default-and-cost.md, "A cheaper step").
 const NEAR_REACH: f64 = 5.0;
 
 impl Scene {
