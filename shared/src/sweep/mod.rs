@@ -9,7 +9,9 @@
 //!   hash, the dry-run listing;
 //! - `record` — [`CaseRecord`]: what the journal keeps of a finished case (its summary, where it
 //!   sits, attempts and worker);
-//! - `run_dir` — [`RunDir`]: `DIR/sweep.toml`, `DIR/manifest.json`, `DIR/journal.bin`;
+//! - `run_dir` — [`RunDir`]: `DIR/sweep.toml`, `DIR/manifest.json`, `DIR/journal.bin`; a split
+//!   sweep's folder and its shards' folders `DIR/shards/I-of-N`;
+//! - `shard` — [`Shard`]: the deterministic, balanced part `I/N` of a plan's cases;
 //! - `error` — [`SweepError`].
 
 mod error;
@@ -17,11 +19,13 @@ mod key;
 mod plan;
 mod record;
 mod run_dir;
+mod shard;
 mod spec;
 
 pub use error::SweepError;
 pub use key::{fnv1a64, CaseKey, ParseKeyError};
 pub use plan::{CasePlan, PointPlan, SeriesPlan, SweepPlan, Varies, DRY_RUN_HEADER};
 pub use record::CaseRecord;
-pub use run_dir::{Manifest, RunDir, JOURNAL_FILE, MANIFEST_FILE, SPEC_FILE};
+pub use run_dir::{shard_dir, FolderKind, Manifest, RunDir, Split, JOURNAL_FILE, MANIFEST_FILE, SHARDS_DIR, SPEC_FILE};
+pub use shard::{Shard, ShardError};
 pub use spec::{GridSpec, SeriesSpec, SweepSpec, DEFAULT_SWEEP_NAME, DEFAULT_SWEEP_TOML, GRID};

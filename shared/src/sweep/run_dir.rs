@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::key::CaseKey;
 use super::plan::SweepPlan;
 use super::record::CaseRecord;
+use super::shard::Shard;
 use super::SweepError;
 use crate::journal::{Journal, Replay};
 use crate::sim::MODEL_VERSION;
@@ -54,7 +55,55 @@ pub struct Manifest {
     pub layers: u32,
     /// Cases of the latest run.
     pub cases: u64,
+    /// Set when `tuftsweep slurm` split the sweep into shards: the folder holds the whole
+    /// sweep's `sweep.toml`, and each shard runs in `shards/I-of-N/`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split: Option<Split>,
+    /// Set when the folder is one shard's (`DIR/shards/I-of-N`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shard: Option<Shard>,
 }
+
+/// A sweep split into shards.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Split {
+    /// How many shards.
+    pub shards: u32,
+    /// The sweep's name in its reports (its file's name), so that every shard's results and the
+    /// merged ones are titled as a local run's are.
+    pub title: String,
+}
+
+/// What a run folder is for.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum FolderKind {
+    /// A sweep run on one machine.
+    Local,
+    /// A sweep split into shards (no journal of its own).
+    Split(Split),
+    /// One shard of a split sweep.
+    Shard(Shard),
+}
+
+impl Manifest {
+    /// What the folder is for.
+    pub fn kind(&self) -> FolderKind {
+        match (&self.split, self.shard) {
+            (Some(s), _) => FolderKind::Split(s.clone()),
+            (None, Some(s)) => FolderKind::Shard(s),
+            (None, None) => FolderKind::Local,
+        }
+    }
+}
+
+/// The folder of shard `s` of a split sweep in `dir`.
+pub fn shard_dir(dir: &Path, s: Shard) -> PathBuf {
+    dir.join(SHARDS_DIR).join(s.folder_name())
+}
+
+/// The folder of a split sweep that holds its shards' run folders.
+pub const SHARDS_DIR: &str = "shards";
 
 /// A prepared run folder.
 #[derive(Clone, Debug)]
@@ -120,6 +169,13 @@ impl RunDir {
     /// read, a journal without a manifest, or a `sweep.toml` without a manifest that is not the
     /// one this sweep writes ([`SweepError::NotARunDir`]).
     pub fn prepare(dir: &Path, plan: &SweepPlan, spec_text: &str) -> Result<RunDir, SweepError> {
+        Self::prepare_as(dir, plan, spec_text, FolderKind::Local)
+    }
+
+    /// [`Self::prepare`] for a folder of `kind`: a folder prepared for another kind (a split
+    /// sweep's folder for a local run, a shard of another count) is refused, untouched. The
+    /// shrink of a split sweep or a shard is fixed when it is made (it decides the shards).
+    pub fn prepare_as(dir: &Path, plan: &SweepPlan, spec_text: &str, kind: FolderKind) -> Result<RunDir, SweepError> {
         fs::create_dir_all(dir).map_err(io_error(dir, "create the folder"))?;
         let hash = format!("{:016x}", plan.config_hash());
         let cases = plan.cases.len() as u64;
@@ -134,6 +190,22 @@ impl RunDir {
                     found_model: manifest.model_version,
                     expected: hash,
                     expected_model: MODEL_VERSION,
+                });
+            }
+            let found = manifest.kind();
+            if found != kind {
+                return Err(SweepError::NotARunDir { dir: dir.to_path_buf(), problem: kind_mismatch(&found, &kind) });
+            }
+            if kind != FolderKind::Local
+                && (manifest.tufts, manifest.layers, manifest.cases) != (plan.tufts, plan.layers, cases)
+            {
+                return Err(SweepError::NotARunDir {
+                    dir: dir.to_path_buf(),
+                    problem: format!(
+                        "it was made for --tufts {} --layers {} ({} cases), and its shards are fixed by that; this run \
+                         asks for --tufts {} --layers {} ({cases} cases)",
+                        manifest.tufts, manifest.layers, manifest.cases, plan.tufts, plan.layers
+                    ),
                 });
             }
             if !spec_path.exists() {
@@ -165,6 +237,14 @@ impl RunDir {
             tufts: plan.tufts,
             layers: plan.layers,
             cases,
+            split: match &kind {
+                FolderKind::Split(s) => Some(s.clone()),
+                _ => None,
+            },
+            shard: match kind {
+                FolderKind::Shard(s) => Some(s),
+                _ => None,
+            },
         };
         write_atomic(&manifest_path, manifest_json(&manifest).as_bytes())?;
         Ok(RunDir { dir: dir.to_path_buf(), manifest })
@@ -208,6 +288,23 @@ fn manifest_json(m: &Manifest) -> String {
     let mut s = serde_json::to_string_pretty(m).unwrap_or_else(|e| unreachable!("a manifest serialises: {e}"));
     s.push('\n');
     s
+}
+
+/// Why a folder of kind `found` cannot be used as one of kind `wanted`.
+fn kind_mismatch(found: &FolderKind, wanted: &FolderKind) -> String {
+    let name = |k: &FolderKind| match k {
+        FolderKind::Local => "a sweep run on one machine".to_owned(),
+        FolderKind::Split(s) => format!("a sweep split into {} shards by `tuftsweep slurm`", s.shards),
+        FolderKind::Shard(s) => format!("shard {s} of a split sweep"),
+    };
+    let hint = match (found, wanted) {
+        (FolderKind::Split(s), FolderKind::Local) => format!(
+            ": run its shards with `tuftsweep run … --shard I/{}` (or `sbatch` its slurm/array.sh), then `tuftsweep merge`",
+            s.shards
+        ),
+        _ => String::new(),
+    };
+    format!("it holds {}, not {}{hint}", name(found), name(wanted))
 }
 
 fn read_manifest(dir: &Path) -> Result<Manifest, SweepError> {
