@@ -9,4 +9,5 @@ mod common;
 mod fuzz_cli;
 mod hostile_cli;
 mod lcp_cli;
+mod slurm_cli;
 mod sweep_cli;

@@ -59,6 +59,55 @@ enum Command {
         /// recorded as failed (and retried); a worker silent for longer is killed.
         #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
         lease_minutes: f64,
+        /// Run only shard I of N (0-based) of a sweep that `tuftsweep slurm` split into --out, in
+        /// its own folder --out/shards/I-of-N (what each Slurm array task runs).
+        #[arg(long, value_parser = clap::value_parser!(shared::sweep::Shard))]
+        shard: Option<shared::sweep::Shard>,
+    },
+    /// Split a sweep into N shards to run as a Slurm job array: writes --out/sweep.toml, its
+    /// manifest and --out/slurm/array.sh; with --submit, submits it with sbatch.
+    Slurm {
+        /// The sweep file (TOML); the embedded default otherwise.
+        sweep: Option<PathBuf>,
+        /// The sweep's folder (every shard runs in a folder of its own below it).
+        #[arg(long)]
+        out: PathBuf,
+        /// Array tasks, one shard each.
+        #[arg(long, value_parser = input::tasks)]
+        tasks: u32,
+        /// Cores per task: each task runs this many worker processes.
+        #[arg(long, default_value_t = 1, value_parser = input::workers)]
+        cpus_per_task: usize,
+        /// Each task's time limit, as sbatch takes it (MM, HH:MM:SS, D-HH:MM:SS, …).
+        #[arg(long, default_value = "04:00:00", value_parser = input::slurm_time)]
+        time: String,
+        /// The partition to run in.
+        #[arg(long, value_parser = input::slurm_name)]
+        partition: Option<String>,
+        /// The account to charge.
+        #[arg(long, value_parser = input::slurm_name)]
+        account: Option<String>,
+        /// Submit the array with sbatch and print its job id (otherwise print the command).
+        #[arg(long)]
+        submit: bool,
+        /// Only tufts 0..N.
+        #[arg(long)]
+        tufts: Option<u32>,
+        /// Only layers 1..=N.
+        #[arg(long)]
+        layers: Option<u32>,
+    },
+    /// Merge the shards of a split sweep into the whole sweep's results in DIR (cases.csv,
+    /// summary.csv/.json, report.md, plots), as one local run would write them.
+    Merge {
+        /// The sweep's folder (`tuftsweep slurm --out`).
+        dir: PathBuf,
+        /// Write what the shards hold so far, and list what is missing, instead of refusing.
+        #[arg(long)]
+        partial: bool,
+        /// Measured W (CSV: speed_rpm, gauge_thou, w_percent) to compare with.
+        #[arg(long)]
+        measured: Option<PathBuf>,
     },
     /// Where a sweep stands, from its journal (running or stopped).
     Status {
@@ -249,7 +298,7 @@ fn default_threads() -> usize {
 /// Runs the command.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        Command::Run { sweep, out, workers, tufts, layers, dry_run, measured, max_retries, lease_minutes } => {
+        Command::Run { sweep, out, workers, tufts, layers, dry_run, measured, max_retries, lease_minutes, shard } => {
             let args = crate::run_cmd::RunArgs {
                 sweep,
                 out,
@@ -260,9 +309,25 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 measured,
                 max_retries,
                 lease_minutes,
+                shard,
             };
             crate::run_cmd::run(&crate::run_cmd::plan(&args)?)
         }
+        Command::Slurm { sweep, out, tasks, cpus_per_task, time, partition, account, submit, tufts, layers } => {
+            crate::slurm_cmd::run(&crate::slurm_cmd::SlurmArgs {
+                sweep,
+                out,
+                tasks,
+                cpus_per_task,
+                time,
+                partition,
+                account,
+                submit,
+                tufts,
+                layers,
+            })
+        }
+        Command::Merge { dir, partial, measured } => crate::run_cmd::merge(&dir, partial, measured.as_deref()),
         Command::Status { dir } => crate::run_cmd::status(&dir),
         Command::Trends { tufts, layers, layer_step, threads, config, json, cases } => {
             crate::trends_cmd::run(&crate::trends_cmd::Plan {

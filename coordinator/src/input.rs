@@ -42,14 +42,17 @@ pub const LCP_COUNT: Range = Range::int("--count", 1, 100_000, "", "200");
 pub const LCP_SIZE: Range = Range::int("--min-n, --max-n", 1, 100_000, "unknowns", "30, 3000");
 /// `tuftsweep lcp bench --time-limit`.
 pub const LCP_TIME_LIMIT_S: Range = Range::positive("--time-limit (lcp bench)", 3600.0, "s", "10");
+/// `tuftsweep slurm --tasks`.
+pub const TASKS: Range = Range::int("--tasks", 1, 10_000, "", "none: one array task per shard");
 /// `tuftsweep lcp bench --lemke-max-n`.
 pub const LEMKE_MAX_N: Range = Range::int("--lemke-max-n", 0, 100_000, "unknowns", "1500");
 
 /// Every flag's range (the README's table).
 #[cfg(test)]
-pub fn flag_ranges() -> [Range; 12] {
+pub fn flag_ranges() -> [Range; 13] {
     [
         WORKERS,
+        TASKS,
         THREADS,
         LEASE_MINUTES,
         MAX_RETRIES,
@@ -127,6 +130,31 @@ pub fn lcp_time_limit_s(s: &str) -> Result<f64, String> {
 /// `lcp bench --lemke-max-n`.
 pub fn lemke_max_n(s: &str) -> Result<usize, String> {
     integer(s, &LEMKE_MAX_N)
+}
+/// `slurm --tasks`.
+pub fn tasks(s: &str) -> Result<u32, String> {
+    integer(s, &TASKS)
+}
+
+/// `slurm --time`: a time limit in one of sbatch's forms (minutes, MM:SS, HH:MM:SS, D-HH,
+/// D-HH:MM, D-HH:MM:SS), digits only, so that it goes into the script as it is.
+pub fn slurm_time(s: &str) -> Result<String, String> {
+    let err = || format!("expected a time limit as sbatch takes it (e.g. 90, 04:00:00 or 1-12:00:00), found {s:?}");
+    let (days, rest) = match s.split_once('-') {
+        Some((d, r)) => (Some(d), r),
+        None => (None, s),
+    };
+    let parts: Vec<&str> = rest.split(':').collect();
+    let digits = |t: &str| !t.is_empty() && t.len() <= 6 && t.bytes().all(|b| b.is_ascii_digit());
+    let ok = days.is_none_or(digits) && parts.len() <= 3 && parts.iter().all(|p| digits(p));
+    ok.then(|| s.to_owned()).ok_or_else(err)
+}
+
+/// `slurm --partition` and `--account`: a Slurm name (letters, digits, `_`, `-`, `.`), so that it
+/// goes into the script as it is.
+pub fn slurm_name(s: &str) -> Result<String, String> {
+    let ok = !s.is_empty() && s.len() <= 64 && s.bytes().all(|b| b.is_ascii_alphanumeric() || b"_-.".contains(&b));
+    ok.then(|| s.to_owned()).ok_or_else(|| format!("expected a name of letters, digits, '_', '-' or '.', found {s:?}"))
 }
 
 /// The name of a configuration for messages: its file, or "the default configuration".
@@ -217,6 +245,13 @@ mod tests {
         assert_eq!(max_retries("0"), Ok(0));
         assert!(max_retries("4294967296").is_err());
         assert_eq!(lcp_tol("1e-8"), Ok(1e-8));
+        for t in ["90", "04:00:00", "1-12:00:00", "2-6", "30:00"] {
+            assert_eq!(slurm_time(t).as_deref(), Ok(t));
+        }
+        for t in ["", "4h", "1:2:3:4", "x-1", "04:00:00; rm -rf /", "-1"] {
+            assert!(slurm_time(t).is_err(), "{t}");
+        }
+        assert!(slurm_name("gpu_a100-2.x").is_ok() && slurm_name("a b").is_err() && slurm_name("").is_err());
         assert!(lcp_tol("0").is_err() && lcp_tol("2").is_err());
     }
 

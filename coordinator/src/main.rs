@@ -12,6 +12,7 @@ mod lcp_cmd;
 mod parallel;
 mod report;
 mod run_cmd;
+mod slurm_cmd;
 mod snapshot;
 mod trends_cmd;
 

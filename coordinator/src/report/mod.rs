@@ -51,10 +51,27 @@ pub struct RunResults {
     pub cases: Vec<CaseRecord>,
     /// Measured W to compare against (`--measured`), if given.
     pub measured: Option<Vec<Measured>>,
-    /// Wall time of the run, s (report only).
-    pub wall_seconds: f64,
-    /// Worker processes (report only).
-    pub workers: usize,
+    /// How the results were made (report only).
+    pub origin: Origin,
+}
+
+/// How a sweep's results were made, for `report.md` (nothing else depends on it).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Origin {
+    /// One run: its wall time and worker processes.
+    Run {
+        /// Wall time, s.
+        wall_seconds: f64,
+        /// Worker processes.
+        workers: usize,
+    },
+    /// `tuftsweep merge` of a split sweep's shards.
+    Merge {
+        /// How many shards.
+        shards: u32,
+        /// Per shard (`I/N`) the keys of the cases its journal does not hold yet (`--partial`).
+        missing: Vec<(String, Vec<String>)>,
+    },
 }
 
 /// One parameter point of the sweep.

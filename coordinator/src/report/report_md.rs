@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use shared::stats::quantile_sorted;
 
-use super::{files, CaseRecord, Comparison, PointSummary, RunResults};
+use super::{files, CaseRecord, Comparison, Origin, PointSummary, RunResults};
 
 /// Failed (or broken) cases listed one by one before the rest are only counted.
 const MAX_LISTED: usize = 50;
@@ -73,19 +73,40 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
     let done: Vec<&CaseRecord> = run.cases.iter().filter(|c| c.summary.is_done()).collect();
     let failed: Vec<&CaseRecord> = run.cases.iter().filter(|c| c.summary.is_failed()).collect();
     let _ = writeln!(out, "# {}\n", run.title);
+    let how = match &run.origin {
+        Origin::Run { wall_seconds, workers } => format!(
+            "Wall time {wall_seconds:.1} s with {workers} workers ({:.2} cases/s)",
+            if *wall_seconds > 0.0 { run.cases.len() as f64 / wall_seconds } else { 0.0 }
+        ),
+        Origin::Merge { shards, .. } => {
+            format!("Merged from {shards} shards by `tuftsweep merge` (each shard's wall time is in its own report.md)")
+        }
+    };
     let _ = writeln!(
         out,
-        "{} cases at {} points: {} done, {} failed. Wall time {:.1} s with {} workers ({:.2} cases/s). \
-         Configuration hash `{}`.\n",
+        "{} cases at {} points: {} done, {} failed. {how}. Configuration hash `{}`.\n",
         run.cases.len(),
         run.points.len(),
         done.len(),
         failed.len(),
-        run.wall_seconds,
-        run.workers,
-        if run.wall_seconds > 0.0 { run.cases.len() as f64 / run.wall_seconds } else { 0.0 },
         run.config_hash,
     );
+    if let Origin::Merge { missing, .. } = &run.origin {
+        let total: usize = missing.iter().map(|(_, keys)| keys.len()).sum();
+        if total > 0 {
+            let _ = writeln!(
+                out,
+                "**Partial:** {total} cases are not in these results yet (`tuftsweep merge --partial`); the \
+                 summary is over the cases the shards' journals hold.\n"
+            );
+            let _ = writeln!(out, "| shard | cases missing | first keys |\n|---|---:|---|");
+            for (shard, keys) in missing.iter().filter(|(_, k)| !k.is_empty()) {
+                let first: Vec<String> = keys.iter().take(5).map(|k| format!("`{k}`")).collect();
+                let _ = writeln!(out, "| {shard} | {} | {} |", keys.len(), first.join(" "));
+            }
+            out.push('\n');
+        }
+    }
 
     let f = fence(&run.config_toml);
     let _ = writeln!(out, "## Configuration\n\n{f}toml\n{}\n{f}\n", run.config_toml.trim_end());

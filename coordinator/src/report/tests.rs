@@ -67,8 +67,7 @@ fn made_up() -> RunResults {
         points,
         cases,
         measured: None,
-        wall_seconds: 12.5,
-        workers: 2,
+        origin: Origin::Run { wall_seconds: 12.5, workers: 2 },
     }
 }
 
@@ -122,10 +121,9 @@ fn summary_files_are_byte_identical_across_worker_counts_and_timing() {
     let b = tempfile::tempdir().expect("tempdir");
     let run = made_up();
     write_all(a.path(), &run).expect("written");
-    // The same cases run differently: other workers, times, worker count, wall time.
+    // The same cases run differently: other workers, times, and merged from shards.
     let mut other = run.clone();
-    other.workers = 7;
-    other.wall_seconds = 99.0;
+    other.origin = Origin::Merge { shards: 3, missing: Vec::new() };
     for c in &mut other.cases {
         c.worker += 3;
         c.summary.seconds *= 1.7;

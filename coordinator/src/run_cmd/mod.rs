@@ -7,6 +7,7 @@
 //! (fsync'ed) before its worker gets the next one, and writes the results from the journal. It
 //! exits non-zero when a case failed after its retries, the results written all the same.
 
+mod merge;
 mod plan;
 mod sink;
 mod status;
@@ -19,7 +20,8 @@ use shared::sweep::{CaseKey, CaseRecord, RunDir};
 
 use crate::dispatch::{dispatch, find_worker_exe, lease_for, DispatchEnd, DispatchOptions};
 use crate::input::{bad, output_folder};
-pub use plan::{plan, RunArgs, RunPlan};
+pub use merge::merge;
+pub use plan::{load_sweep, plan, RunArgs, RunPlan};
 pub use status::status;
 
 /// The file holding the sweep's base case configuration for the workers.
@@ -36,7 +38,8 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     let out = &plan.out;
     output_folder(out, "--out")?;
     let _lock = lock(out)?;
-    let dir = RunDir::prepare(out, &plan.sweep, &plan.spec_text).map_err(|e| bad(e.to_string()))?;
+    let dir =
+        RunDir::prepare_as(out, &plan.sweep, &plan.spec_text, plan.kind.clone()).map_err(|e| bad(e.to_string()))?;
     let worker_config = out.join(WORKER_CONFIG);
     let text = toml::to_string(&plan.sweep.spec.config)?;
     shared::files::write_atomic(&worker_config, text.as_bytes())

@@ -2,12 +2,13 @@
 
 use std::collections::BTreeMap;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use shared::protocol::CaseTask;
 use shared::sweep::{
-    CaseKey, CaseRecord, SweepPlan, SweepSpec, DEFAULT_SWEEP_NAME, DEFAULT_SWEEP_TOML, DRY_RUN_HEADER,
+    shard_dir, CaseKey, CaseRecord, FolderKind, RunDir, Shard, SweepPlan, SweepSpec, DEFAULT_SWEEP_NAME,
+    DEFAULT_SWEEP_TOML, DRY_RUN_HEADER,
 };
 
 use crate::dispatch::Job;
@@ -35,6 +36,8 @@ pub struct RunArgs {
     pub max_retries: u32,
     /// Each case's time limit, minutes.
     pub lease_minutes: f64,
+    /// Only this shard of a sweep that `tuftsweep slurm` split, in its folder `--out/shards/I-of-N`.
+    pub shard: Option<Shard>,
 }
 
 /// A validated run.
@@ -46,8 +49,10 @@ pub struct RunPlan {
     pub spec_text: String,
     /// Where the sweep came from, for the report's title.
     pub title: String,
-    /// The output folder.
+    /// The folder the run writes: `--out`, or a shard's folder in it.
     pub out: PathBuf,
+    /// What that folder is for.
+    pub kind: FolderKind,
     /// Worker processes.
     pub workers: usize,
     /// List only.
@@ -60,15 +65,20 @@ pub struct RunPlan {
     pub case_limit: Duration,
 }
 
-/// Reads and checks everything the run needs; nothing is written.
-pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
-    let (spec, spec_text, title) = match &a.sweep {
+/// The sweep file `path` (or the embedded default): the sweep, its text and its name in reports.
+pub fn load_sweep(path: Option<&Path>) -> anyhow::Result<(SweepSpec, String, String)> {
+    Ok(match path {
         Some(p) => {
             let (spec, text) = SweepSpec::load(p).map_err(|e| bad(e.to_string()))?;
             (spec, text, p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned()))
         }
         None => (SweepSpec::default_sweep(), DEFAULT_SWEEP_TOML.to_owned(), DEFAULT_SWEEP_NAME.to_owned()),
-    };
+    })
+}
+
+/// Reads and checks everything the run needs; nothing is written.
+pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
+    let (spec, spec_text, title) = load_sweep(a.sweep.as_deref())?;
     let sweep = spec.plan(a.tufts, a.layers).map_err(|e| bad(e.to_string()))?;
     // clap has checked the flags' ranges; checked again for a plan made in code.
     let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -83,17 +93,67 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
         Some(p) => Some(read_measured(p).map_err(|e| bad(e.to_string()))?),
         None => None,
     };
+    let (sweep, out, title, kind) = match a.shard {
+        None => (sweep, out, title, FolderKind::Local),
+        Some(s) => {
+            if s.count as usize > sweep.cases.len() {
+                let n = sweep.cases.len();
+                return Err(bad(format!("--shard {s}: the sweep has {n} cases, so at most {n} shards")));
+            }
+            if a.dry_run {
+                (sweep.shard(s), out, title, FolderKind::Shard(s))
+            } else {
+                let title = split_parent(&out, &sweep, s)?;
+                (sweep.shard(s), shard_dir(&out, s), title, FolderKind::Shard(s))
+            }
+        }
+    };
     Ok(RunPlan {
         sweep,
         spec_text,
         title,
         out,
+        kind,
         workers,
         dry_run: a.dry_run,
         measured,
         max_retries: a.max_retries,
         case_limit: Duration::from_secs_f64(60.0 * a.lease_minutes),
     })
+}
+
+/// Checks that `dir` holds the sweep `sweep` split into `s.count` shards by `tuftsweep slurm`,
+/// with the same shrink; returns the sweep's title.
+fn split_parent(dir: &Path, sweep: &SweepPlan, s: Shard) -> anyhow::Result<String> {
+    let not = |why: String| bad(format!("--shard {s} --out {}: {why}", dir.display()));
+    let parent = RunDir::open(dir).map_err(|e| {
+        not(format!(
+            "not a sweep split by `tuftsweep slurm` ({e}); make it with `tuftsweep slurm SWEEP --out DIR --tasks N`"
+        ))
+    })?;
+    let m = parent.manifest();
+    let FolderKind::Split(split) = m.kind() else {
+        return Err(not(
+            "not a sweep split by `tuftsweep slurm`: make it with `tuftsweep slurm SWEEP --out DIR --tasks N`".into(),
+        ));
+    };
+    if split.shards != s.count {
+        return Err(not(format!("the sweep there is split into {} shards, not {}", split.shards, s.count)));
+    }
+    let hash = format!("{:016x}", sweep.config_hash());
+    if m.config_hash != hash {
+        return Err(not(format!(
+            "it holds another sweep (configuration hash {}; this one's is {hash})",
+            m.config_hash
+        )));
+    }
+    if (m.tufts, m.layers) != (sweep.tufts, sweep.layers) {
+        return Err(not(format!(
+            "it was split for --tufts {} --layers {}, not --tufts {} --layers {}",
+            m.tufts, m.layers, sweep.tufts, sweep.layers
+        )));
+    }
+    Ok(split.title)
 }
 
 /// The cases of the plan the journal does not hold, in key order; those below the gauge are

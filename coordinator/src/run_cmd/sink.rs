@@ -11,7 +11,7 @@ use shared::sweep::{CaseKey, CasePlan, CaseRecord, PointPlan, SweepPlan};
 
 use super::plan::RunPlan;
 use crate::dispatch::{Progress, Sink};
-use crate::report::{PointInfo, RunResults};
+use crate::report::{Measured, Origin, PointInfo, RunResults};
 
 /// Appends finished cases to the journal.
 pub struct JournalSink<'a> {
@@ -93,17 +93,28 @@ pub fn duration(d: std::time::Duration) -> String {
 
 /// The results of the plan's cases that the journal holds, in case-key order.
 pub fn results(plan: &RunPlan, finished: &BTreeMap<CaseKey, CaseRecord>, wall_seconds: f64) -> RunResults {
-    let sweep = &plan.sweep;
+    let origin = Origin::Run { wall_seconds, workers: plan.workers };
+    results_of(&plan.sweep, &plan.title, plan.measured.clone(), finished, origin)
+}
+
+/// The results of `sweep`'s cases that `finished` holds, in case-key order (a run's, or a merge's
+/// of its shards').
+pub fn results_of(
+    sweep: &SweepPlan,
+    title: &str,
+    measured: Option<Vec<Measured>>,
+    finished: &BTreeMap<CaseKey, CaseRecord>,
+    origin: Origin,
+) -> RunResults {
     let cases = sweep.cases.iter().filter_map(|c| finished.get(&c.key)).copied().collect();
     RunResults {
-        title: plan.title.clone(),
+        title: title.to_owned(),
         config_toml: sweep.spec.to_toml(),
         config_hash: format!("{:016x}", sweep.config_hash()),
         points: sweep.points.iter().map(|p| PointInfo { at: p.at, series: p.series.clone() }).collect(),
         cases,
-        measured: plan.measured.clone(),
-        wall_seconds,
-        workers: plan.workers,
+        measured,
+        origin,
     }
 }
 

@@ -1,36 +1,50 @@
-//! `tuftsweep status DIR`: a sweep's state from its journal, running or stopped.
+//! `tuftsweep status DIR`: a sweep's state from its journal, running or stopped; for a sweep split
+//! by `tuftsweep slurm`, the whole sweep's and each shard's, and the array tasks to re-submit.
 
 use std::io::Write;
 use std::path::Path;
 
-use shared::sweep::RunDir;
+use shared::sweep::{shard_dir, CaseRecord, FolderKind, RunDir};
 
+use super::merge::read_split;
 use super::{bad, LOCK_FILE};
+use crate::slurm_cmd::{ARRAY_SCRIPT, SLURM_DIR};
 
-/// Prints done / total, failures, carded cases, cases that broke an invariant, time per case and whether a coordinator holds
-/// the folder now.
+/// True while a coordinator holds the lock of the run folder `dir`.
+fn running(dir: &Path) -> bool {
+    match std::fs::OpenOptions::new().write(true).open(dir.join(LOCK_FILE)) {
+        Ok(f) => matches!(f.try_lock(), Err(std::fs::TryLockError::WouldBlock)),
+        Err(_) => false,
+    }
+}
+
+/// Done, failed, carded and broken counts and the mean seconds of `records`.
+fn counts<'a>(records: impl Iterator<Item = &'a CaseRecord>) -> (usize, usize, usize, usize, f64) {
+    let (mut done, mut failed, mut carded, mut broken, mut seconds) = (0, 0, 0, 0, 0.0);
+    for r in records {
+        let s = &r.summary;
+        done += 1;
+        failed += usize::from(s.is_failed());
+        carded += usize::from(s.carded);
+        broken += usize::from(s.is_broken());
+        seconds += s.seconds;
+    }
+    (done, failed, carded, broken, if done > 0 { seconds / done as f64 } else { 0.0 })
+}
+
+/// Prints done / total, failures, carded cases, cases that broke an invariant, time per case and
+/// whether a coordinator holds the folder now.
 pub fn status(dir: &Path) -> anyhow::Result<()> {
     let run = RunDir::open(dir).map_err(|e| bad(e.to_string()))?;
+    if let FolderKind::Split(_) = run.manifest().kind() {
+        return status_split(dir);
+    }
     let finished = run.finished()?;
     let total = run.manifest().cases as usize;
-    let done = finished.len();
-    let summaries = || finished.values().map(|r| &r.summary);
-    let failed = summaries().filter(|s| s.is_failed()).count();
-    let carded = summaries().filter(|s| s.carded).count();
-    let broken = summaries().filter(|s| s.is_broken()).count();
-    let seconds: f64 = summaries().map(|s| s.seconds).sum();
-    let per_case = if done > 0 { seconds / done as f64 } else { 0.0 };
-    let running = match std::fs::OpenOptions::new().write(true).open(dir.join(LOCK_FILE)) {
-        Ok(f) => match f.try_lock() {
-            Ok(()) => false,
-            Err(std::fs::TryLockError::WouldBlock) => true,
-            Err(std::fs::TryLockError::Error(_)) => false,
-        },
-        Err(_) => false,
-    };
+    let (done, failed, carded, broken, per_case) = counts(finished.values());
     let mut out = std::io::stdout().lock();
     writeln!(out, "folder           {}", dir.display())?;
-    writeln!(out, "state            {}", if running { "running" } else { "not running" })?;
+    writeln!(out, "state            {}", if running(dir) { "running" } else { "not running" })?;
     writeln!(
         out,
         "cases            {done} / {total} done ({:.1} %), {failed} failed, {carded} carded, {broken} broke an invariant",
@@ -39,5 +53,51 @@ pub fn status(dir: &Path) -> anyhow::Result<()> {
     writeln!(out, "time per case    {per_case:.3} s of one core (mean over the journal)")?;
     let left = total.saturating_sub(done);
     writeln!(out, "left             {left} cases, about {:.0} core-seconds at that mean", left as f64 * per_case)?;
+    Ok(())
+}
+
+/// `status` of a split sweep: the whole, each shard, and what to re-submit.
+fn status_split(dir: &Path) -> anyhow::Result<()> {
+    let split = read_split(dir)?;
+    let total = split.plan.cases.len();
+    let (done, failed, carded, broken, per_case) = counts(split.shards.iter().flat_map(|(_, r, _)| r.values()));
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "folder           {}", dir.display())?;
+    writeln!(out, "sweep            split into {} shards (tuftsweep slurm)", split.shards.len())?;
+    writeln!(
+        out,
+        "cases            {done} / {total} done ({:.1} %), {failed} failed, {carded} carded, {broken} broke an invariant",
+        100.0 * done as f64 / total.max(1) as f64
+    )?;
+    writeln!(out, "time per case    {per_case:.3} s of one core (mean over the journals)")?;
+    let mut resubmit = Vec::new();
+    for (s, records, missing) in &split.shards {
+        let folder = shard_dir(dir, *s);
+        let (done, failed, ..) = counts(records.values());
+        let state = if missing.is_empty() {
+            "complete"
+        } else if running(&folder) {
+            "running"
+        } else {
+            resubmit.push(s.index.to_string());
+            if folder.exists() {
+                "stopped"
+            } else {
+                "not started (still queued, or never submitted)"
+            }
+        };
+        writeln!(out, "shard {:<10} {done} / {} done, {failed} failed, {state}", s.to_string(), done + missing.len())?;
+    }
+    if resubmit.is_empty() {
+        let merged = if done == total { "run `tuftsweep merge` for the whole sweep's results" } else { "" };
+        writeln!(out, "re-submit        nothing {merged}")?;
+    } else {
+        writeln!(
+            out,
+            "re-submit        sbatch --array={} {}   (the shards neither running nor complete; a task still queued shows as not started)",
+            resubmit.join(","),
+            dir.join(SLURM_DIR).join(ARRAY_SCRIPT).display()
+        )?;
+    }
     Ok(())
 }
