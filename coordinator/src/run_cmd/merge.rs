@@ -2,7 +2,7 @@
 //! written into DIR as one local run of the sweep would write them (the same `cases.csv` but for
 //! its time and worker columns, the same `summary.csv` and `summary.json`, the same plots).
 
-use std::collections::BTreeMap;
+use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 
@@ -12,20 +12,34 @@ use super::sink;
 use crate::input::bad;
 use crate::report::{read_measured, Origin};
 
-/// A split sweep's folder read back: its plan, its split, and per shard the journal's records of
-/// its own cases and the keys it still lacks.
+/// A split sweep's folder read back: its plan, the records of the cases its shards finished,
+/// and what each shard has done and still lacks.
 pub struct SplitSweep {
     /// The whole sweep (with the shrink it was split for).
     pub plan: SweepPlan,
     /// The sweep's name in its reports.
     pub title: String,
-    /// Per shard: the shard, its folder's records of its cases, its cases not in them.
-    pub shards: Vec<(Shard, BTreeMap<CaseKey, CaseRecord>, Vec<CaseKey>)>,
+    /// The records of the plan's cases that the shards' journals hold, in the plan's order.
+    pub cases: Vec<CaseRecord>,
+    /// Per shard, in index order.
+    pub shards: Vec<ShardPart>,
+}
+
+/// One shard of a split sweep as its journal stands.
+pub struct ShardPart {
+    /// Which shard.
+    pub shard: Shard,
+    /// Its cases in the journal.
+    pub done: usize,
+    /// Of those, failed after their retries.
+    pub failed: usize,
+    /// Its cases not in the journal, in the plan's order.
+    pub missing: Vec<CaseKey>,
 }
 
 /// Reads the split sweep in `dir`: refused (bad input) when it is not one, when its `sweep.toml`
 /// is not the sweep its manifest was made for, or when a shard's folder is of another sweep or
-/// another split.
+/// another split. Each journal is read, never opened for writing (a task may be appending).
 pub fn read_split(dir: &Path) -> anyhow::Result<SplitSweep> {
     let parent = RunDir::open(dir).map_err(|e| bad(e.to_string()))?;
     let m = parent.manifest();
@@ -45,8 +59,9 @@ pub fn read_split(dir: &Path) -> anyhow::Result<SplitSweep> {
             m.config_hash
         )));
     }
-    let of = plan.shard_of_cases(split.shards);
-    let mut shards = Vec::with_capacity(split.shards as usize);
+    // Each journal's records with an index by key (the last record of a key wins, as in a resume).
+    let mut journals = Vec::with_capacity(split.shards as usize);
+    let mut parts = Vec::with_capacity(split.shards as usize);
     for index in 0..split.shards {
         let s = Shard { index, count: split.shards };
         let folder = shard_dir(dir, s);
@@ -61,23 +76,28 @@ pub fn read_split(dir: &Path) -> anyhow::Result<SplitSweep> {
                     rm.config_hash
                 )));
             }
-            run.finished()?
+            run.records()?
         } else {
-            BTreeMap::new()
+            Vec::new()
         };
-        let mut mine = BTreeMap::new();
-        let mut missing = Vec::new();
-        for (c, _) in plan.cases.iter().zip(&of).filter(|(_, &k)| k == index) {
-            match records.get(&c.key) {
-                Some(r) => {
-                    mine.insert(c.key, *r);
-                }
-                None => missing.push(c.key),
-            }
-        }
-        shards.push((s, mine, missing));
+        let by_key: HashMap<CaseKey, usize> = records.iter().enumerate().map(|(i, r)| (r.key(), i)).collect();
+        journals.push((records, by_key));
+        parts.push(ShardPart { shard: s, done: 0, failed: 0, missing: Vec::new() });
     }
-    Ok(SplitSweep { plan, title: split.title, shards })
+    let mut cases = Vec::with_capacity(plan.cases.len());
+    for (c, &k) in plan.cases.iter().zip(&plan.shard_of_cases(split.shards)) {
+        let (records, by_key) = &journals[k as usize];
+        let part = &mut parts[k as usize];
+        match by_key.get(&c.key) {
+            Some(&i) => {
+                part.done += 1;
+                part.failed += usize::from(records[i].summary.is_failed());
+                cases.push(records[i]);
+            }
+            None => part.missing.push(c.key),
+        }
+    }
+    Ok(SplitSweep { plan, title: split.title, cases, shards: parts })
 }
 
 /// Runs `tuftsweep merge`.
@@ -87,11 +107,11 @@ pub fn merge(dir: &Path, partial: bool, measured: Option<&Path>) -> anyhow::Resu
     let lacking: Vec<String> = split
         .shards
         .iter()
-        .filter(|(_, _, missing)| !missing.is_empty())
-        .map(|(s, _, missing)| format!("shard {s} lacks {}", missing.len()))
+        .filter(|p| !p.missing.is_empty())
+        .map(|p| format!("shard {} lacks {}", p.shard, p.missing.len()))
         .collect();
     if !lacking.is_empty() && !partial {
-        let total: usize = split.shards.iter().map(|(_, _, m)| m.len()).sum();
+        let total: usize = split.shards.iter().map(|p| p.missing.len()).sum();
         return Err(bad(format!(
             "{}: {total} of {} cases are not in the shards' journals yet ({}); run those shards (`tuftsweep status {}` \
              names the array tasks to re-submit), or merge what there is with --partial",
@@ -105,15 +125,14 @@ pub fn merge(dir: &Path, partial: bool, measured: Option<&Path>) -> anyhow::Resu
         Some(p) => Some(read_measured(p).map_err(|e| bad(e.to_string()))?),
         None => None,
     };
-    let records = split.shards.iter().map(|(_, r, _)| r.len()).sum::<usize>();
-    let mut finished = BTreeMap::new();
-    let mut missing = Vec::new();
-    for (s, mine, lacks) in split.shards {
-        finished.extend(mine);
-        missing.push((s.to_string(), lacks.iter().map(CaseKey::to_string).collect()));
-    }
-    let origin = Origin::Merge { shards: missing.len() as u32, missing };
-    let results = sink::results_of(&split.plan, &split.title, measured, &finished, origin);
+    let records = split.cases.len();
+    let missing = split
+        .shards
+        .iter()
+        .map(|p| (p.shard.to_string(), p.missing.iter().map(CaseKey::to_string).collect()))
+        .collect();
+    let origin = Origin::Merge { shards: split.shards.len() as u32, missing };
+    let results = sink::results_of(&split.plan, &split.title, measured, split.cases, origin);
     crate::report::write_all(dir, &results)?;
     tracing::info!(
         records,

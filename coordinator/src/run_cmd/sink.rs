@@ -94,19 +94,19 @@ pub fn duration(d: std::time::Duration) -> String {
 /// The results of the plan's cases that the journal holds, in case-key order.
 pub fn results(plan: &RunPlan, finished: &BTreeMap<CaseKey, CaseRecord>, wall_seconds: f64) -> RunResults {
     let origin = Origin::Run { wall_seconds, workers: plan.workers };
-    results_of(&plan.sweep, &plan.title, plan.measured.clone(), finished, origin)
+    let cases = plan.sweep.cases.iter().filter_map(|c| finished.get(&c.key)).copied().collect();
+    results_of(&plan.sweep, &plan.title, plan.measured.clone(), cases, origin)
 }
 
-/// The results of `sweep`'s cases that `finished` holds, in case-key order (a run's, or a merge's
-/// of its shards').
+/// The results of `sweep` from the records of its finished `cases`, in the plan's (case-key)
+/// order: a run's, or a merge's of its shards'.
 pub fn results_of(
     sweep: &SweepPlan,
     title: &str,
     measured: Option<Vec<Measured>>,
-    finished: &BTreeMap<CaseKey, CaseRecord>,
+    cases: Vec<CaseRecord>,
     origin: Origin,
 ) -> RunResults {
-    let cases = sweep.cases.iter().filter_map(|c| finished.get(&c.key)).copied().collect();
     RunResults {
         title: title.to_owned(),
         config_toml: sweep.spec.to_toml(),

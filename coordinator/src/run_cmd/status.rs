@@ -60,7 +60,7 @@ pub fn status(dir: &Path) -> anyhow::Result<()> {
 fn status_split(dir: &Path) -> anyhow::Result<()> {
     let split = read_split(dir)?;
     let total = split.plan.cases.len();
-    let (done, failed, carded, broken, per_case) = counts(split.shards.iter().flat_map(|(_, r, _)| r.values()));
+    let (done, failed, carded, broken, per_case) = counts(split.cases.iter());
     let mut out = std::io::stdout().lock();
     writeln!(out, "folder           {}", dir.display())?;
     writeln!(out, "sweep            split into {} shards (tuftsweep slurm)", split.shards.len())?;
@@ -71,9 +71,9 @@ fn status_split(dir: &Path) -> anyhow::Result<()> {
     )?;
     writeln!(out, "time per case    {per_case:.3} s of one core (mean over the journals)")?;
     let mut resubmit = Vec::new();
-    for (s, records, missing) in &split.shards {
+    for part in &split.shards {
+        let (s, done, failed, missing) = (&part.shard, part.done, part.failed, &part.missing);
         let folder = shard_dir(dir, *s);
-        let (done, failed, ..) = counts(records.values());
         let state = if missing.is_empty() {
             "complete"
         } else if running(&folder) {

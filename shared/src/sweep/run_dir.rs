@@ -279,8 +279,13 @@ impl RunDir {
     /// The finished cases of the journal by key, read without changing the file (a torn tail
     /// is ignored); when a key was recorded more than once the last record wins.
     pub fn finished(&self) -> Result<BTreeMap<CaseKey, CaseRecord>, SweepError> {
-        let replay = Journal::<CaseRecord>::read(&self.journal_path())?;
-        Ok(replay.records.into_iter().map(|r| (r.key(), r)).collect())
+        Ok(self.records()?.into_iter().map(|r| (r.key(), r)).collect())
+    }
+
+    /// The journal's records in the order they were written, read without changing the file (a
+    /// torn tail is ignored).
+    pub fn records(&self) -> Result<Vec<CaseRecord>, SweepError> {
+        Ok(Journal::<CaseRecord>::read(&self.journal_path())?.records)
     }
 }
 
