@@ -139,18 +139,40 @@ fn rfc3339(t: SystemTime) -> String {
     format!("{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem / 60 % 60, rem % 60)
 }
 
+const RESOLVED_HEADER: &str = "# The resolved sweep of this run folder";
+const GIVEN_HEADER: &str = "# The sweep as given:";
+
+/// The sweep as its user wrote it: `spec_text` itself, or, when `spec_text` is a run folder's
+/// `sweep.toml` (a shard's task, or a run started from another folder's file), the sweep given
+/// in its header, so that a folder's header never nests another's.
+fn as_given(spec_text: &str) -> String {
+    if !spec_text.starts_with(RESOLVED_HEADER) {
+        return spec_text.to_owned();
+    }
+    let mut given = String::new();
+    for line in spec_text.lines().skip_while(|l| *l != GIVEN_HEADER).skip(1) {
+        match line.strip_prefix("#   ") {
+            Some(l) => given.push_str(l),
+            None if line == "#" => {}
+            None => break,
+        }
+        given.push('\n');
+    }
+    given
+}
+
 /// The text of `DIR/sweep.toml`.
 fn spec_file_text(plan: &SweepPlan, spec_text: &str) -> String {
     let mut s = format!(
-        "# The resolved sweep of this run folder, every field written (defaults included), by\n\
+        "{RESOLVED_HEADER}, every field written (defaults included), by\n\
          # tuftsweep {} (model version {MODEL_VERSION}, configuration hash {:016x}); each point\n\
          # sets config.machine.taker_in_speed_rpm and config.machine.gauge_thou.\n\
          # `tuftsweep run <this folder>/{SPEC_FILE} --out <this folder>` resumes the run.\n\
-         #\n# The sweep as given:\n",
+         #\n{GIVEN_HEADER}\n",
         env!("CARGO_PKG_VERSION"),
         plan.config_hash()
     );
-    for line in spec_text.lines() {
+    for line in as_given(spec_text).lines() {
         s.push_str(if line.is_empty() { "#" } else { "#   " });
         s.push_str(line);
         s.push('\n');
@@ -384,6 +406,18 @@ mod tests {
         assert_eq!((third.manifest().tufts, third.manifest().layers, third.manifest().cases), (2, 50, 100));
         assert_eq!(third.manifest().created, first.manifest().created);
         assert_eq!(fs::read(tmp.path().join(SPEC_FILE)).unwrap(), before[SPEC_FILE]);
+    }
+
+    /// A folder prepared from another folder's `sweep.toml` (what every Slurm task does) writes
+    /// the same file as one prepared from the user's sweep: the header is not nested.
+    #[test]
+    fn a_folder_made_from_a_resolved_sweep_keeps_the_given_sweep() {
+        let (plan, _) = small(2);
+        let given = "# my sweep\n\n[config.tuft]\ntufts = 2\n[grid]\n  speed_rpm = [700]\ngauge_thou = [8]\n";
+        let first = spec_file_text(&plan, given);
+        assert_eq!(as_given(&first), given);
+        assert_eq!(spec_file_text(&plan, &first), first);
+        assert_eq!(as_given(given), given);
     }
 
     /// A folder of the previous journal format (records of another shape: bincode cannot read
