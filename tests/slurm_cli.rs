@@ -60,6 +60,14 @@ fn tasks_in(job: &str, state: &str) -> Vec<String> {
     stdout(&o).split_whitespace().map(str::to_owned).collect()
 }
 
+/// The array indices `status` asks to re-submit (its `sbatch --array=…` line).
+fn resubmitted(status: &str) -> Vec<String> {
+    let line = status.lines().find(|l| l.starts_with("re-submit")).unwrap_or_else(|| panic!("{status}"));
+    line.split_once("--array=")
+        .map(|(_, rest)| rest.split(' ').next().unwrap_or("").split(',').map(str::to_owned).collect())
+        .unwrap_or_default()
+}
+
 /// Waits until `job` has left the queue.
 fn wait_for(job: &str, limit: Duration) {
     let t = Instant::now();
@@ -111,6 +119,13 @@ fn slurm_refuses_bad_shards_and_says_when_sbatch_is_missing() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("split into 3 shards"), "{}", stderr(&o));
     assert_eq!(std::fs::read(out.join("manifest.json")).unwrap(), before);
+    // A dry run of a shard lists the task's cases: with another shrink than the split's, refused.
+    let o = tuftsweep(&["run", s(&sweep), "--out", s(&out), "--shard", "1/3", "--dry-run"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stdout(&o).lines().count(), 1 + 12, "{}", stdout(&o));
+    let o = tuftsweep(&["run", s(&sweep), "--out", s(&out), "--shard", "1/3", "--dry-run", "--tufts", "1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("it was split for --tufts 3"), "{}", stderr(&o));
     // Nothing ran: merge refuses, naming what each shard lacks; --partial writes what there is.
     let o = tuftsweep(&["merge", s(&out)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
@@ -151,6 +166,14 @@ fn a_job_array_with_a_cancelled_task_resubmitted_merges_to_the_local_run() {
         .lines()
         .find_map(|l| l.strip_prefix("submitted job ").and_then(|r| r.split(':').next()).map(str::to_owned))
         .unwrap_or_else(|| panic!("no job id in {}", stdout(&o)));
+    // status does not ask to re-submit a task Slurm still holds (queued or running throughout).
+    let before = tasks_in(&job, "PENDING,RUNNING");
+    let text = stdout(&tuftsweep(&["status", s(&out)]));
+    let after = tasks_in(&job, "PENDING,RUNNING");
+    let named = resubmitted(&text);
+    for i in before.iter().filter(|i| after.contains(i)) {
+        assert!(!named.contains(i), "task {i} is in Slurm's queue, yet status asks to re-submit it:\n{text}");
+    }
     // A task that has started its shard: cancel it while it runs.
     let t0 = Instant::now();
     let victim = loop {
@@ -171,8 +194,7 @@ fn a_job_array_with_a_cancelled_task_resubmitted_merges_to_the_local_run() {
     // status names the cancelled task; merge refuses until it is run again.
     let o = tuftsweep(&["status", s(&out)]);
     let text = stdout(&o);
-    let line = text.lines().find(|l| l.starts_with("re-submit")).unwrap_or_else(|| panic!("{text}"));
-    assert!(line.contains(&format!("sbatch --array={victim} ")), "task {victim} was cancelled:\n{text}");
+    assert_eq!(resubmitted(&text), std::slice::from_ref(&victim), "task {victim} was cancelled:\n{text}");
     let o = tuftsweep(&["merge", s(&out)]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains(&format!("shard {victim}/3 lacks")), "{}", stderr(&o));

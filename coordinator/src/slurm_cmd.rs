@@ -4,9 +4,12 @@
 //! into `shards/I-of-N/`, each shard with its own journal, lock and iceoryx2 services. Running a
 //! task again (requeued by Slurm, or re-submitted by index) resumes its shard.
 
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
+use std::io::Read as _;
 use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
 use shared::sweep::{FolderKind, RunDir, Split, SweepPlan, SPEC_FILE};
@@ -91,10 +94,61 @@ fn array_script(a: &SlurmArgs, plan: &SweepPlan, dir: &Path, exe: &Path) -> Stri
     s
 }
 
-/// The sbatch executable on PATH, if any.
-fn sbatch() -> Option<PathBuf> {
+/// The executable `name` on PATH, if any.
+fn on_path(name: &str) -> Option<PathBuf> {
     let path = std::env::var_os("PATH")?;
-    std::env::split_paths(&path).map(|d| d.join("sbatch")).find(|p| p.is_file())
+    std::env::split_paths(&path).map(|d| d.join(name)).find(|p| p.is_file())
+}
+
+/// How long `status` waits for `squeue`.
+const SQUEUE_LIMIT: Duration = Duration::from_secs(10);
+
+/// The array tasks of the sweep whose script is `script` (absolute) that Slurm holds now, by
+/// index, with their state in lower case (`pending`, `running`, `requeued`, …), from this user's
+/// `squeue`; `None` when there is no `squeue` here or it does not answer within 10 s.
+pub fn tasks_in_slurm(script: &Path) -> Option<BTreeMap<u32, String>> {
+    let mut child = Command::new(on_path("squeue")?)
+        .args(["-h", "-r", "--me", "-o", "%K|%T|%o"])
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .ok()?;
+    let mut stdout = child.stdout.take()?;
+    // Read while it runs, so that a long queue cannot fill the pipe and stall it.
+    let reader = std::thread::spawn(move || {
+        let mut text = String::new();
+        stdout.read_to_string(&mut text).map(|_| text)
+    });
+    let deadline = Instant::now() + SQUEUE_LIMIT;
+    let status = loop {
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(20)),
+            _ => {
+                let _ = child.kill();
+                let _ = child.wait();
+                return None;
+            }
+        }
+    };
+    let text = reader.join().ok()?.ok()?;
+    status.success().then(|| tasks_of(&text, script))
+}
+
+/// The `index|state|command` lines of `squeue` whose command is `script`.
+fn tasks_of(squeue: &str, script: &Path) -> BTreeMap<u32, String> {
+    squeue
+        .lines()
+        .filter_map(|line| {
+            let mut f = line.splitn(3, '|');
+            let index = f.next()?.trim().parse().ok()?;
+            let state = f.next()?.trim().to_lowercase();
+            let command = Path::new(f.next()?.trim());
+            let same = command == script || command.canonicalize().is_ok_and(|c| c == script);
+            same.then_some((index, state))
+        })
+        .collect()
 }
 
 /// Runs `tuftsweep slurm`.
@@ -122,7 +176,7 @@ pub fn run(a: &SlurmArgs) -> anyhow::Result<()> {
         writeln!(out, "submit it with:\n  sbatch {}", script.display())?;
         return Ok(());
     }
-    let Some(sbatch) = sbatch() else {
+    let Some(sbatch) = on_path("sbatch") else {
         anyhow::bail!(
             "--submit: sbatch is not on PATH (no Slurm client here); the script is written: submit it where Slurm is, \
              with `sbatch {}`",
@@ -149,6 +203,16 @@ pub fn run(a: &SlurmArgs) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn squeue_lines_of_this_script_only() {
+        let text = "2|PENDING|/d/slurm/array.sh\n0|RUNNING|/d/slurm/array.sh\nN/A|RUNNING|/d/slurm/array.sh\n\
+                    1|RUNNING|/other/slurm/array.sh\n3|REQUEUED|/d/slurm/array.sh\ngarbage\n";
+        let tasks = tasks_of(text, Path::new("/d/slurm/array.sh"));
+        let want: BTreeMap<u32, String> =
+            [(0, "running"), (2, "pending"), (3, "requeued")].map(|(i, s)| (i, s.to_owned())).into();
+        assert_eq!(tasks, want);
+    }
 
     #[test]
     fn a_path_is_quoted_for_bash_whatever_it_holds() {

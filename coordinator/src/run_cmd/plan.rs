@@ -100,9 +100,12 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
                 let n = sweep.cases.len();
                 return Err(bad(format!("--shard {s}: the sweep has {n} cases, so at most {n} shards")));
             }
-            if a.dry_run {
+            if a.out.is_none() {
+                // A dry run without a folder: the shard of the sweep as given.
                 (sweep.shard(s), out, title, FolderKind::Shard(s))
             } else {
+                // Checked against the split folder (read only) even for a dry run, so that it lists
+                // the cases the task would run.
                 let title = split_parent(&out, &sweep, s)?;
                 (sweep.shard(s), shard_dir(&out, s), title, FolderKind::Shard(s))
             }

@@ -8,7 +8,7 @@ use shared::sweep::{shard_dir, CaseRecord, FolderKind, RunDir};
 
 use super::merge::read_split;
 use super::{bad, LOCK_FILE};
-use crate::slurm_cmd::{ARRAY_SCRIPT, SLURM_DIR};
+use crate::slurm_cmd::{tasks_in_slurm, ARRAY_SCRIPT, SLURM_DIR};
 
 /// True while a coordinator holds the lock of the run folder `dir`.
 fn running(dir: &Path) -> bool {
@@ -70,33 +70,44 @@ fn status_split(dir: &Path) -> anyhow::Result<()> {
         100.0 * done as f64 / total.max(1) as f64
     )?;
     writeln!(out, "time per case    {per_case:.3} s of one core (mean over the journals)")?;
+    let script = dir.join(SLURM_DIR).join(ARRAY_SCRIPT);
+    let script = script.canonicalize().unwrap_or(script);
+    let in_slurm = tasks_in_slurm(&script);
     let mut resubmit = Vec::new();
     for part in &split.shards {
         let (s, done, failed, missing) = (&part.shard, part.done, part.failed, &part.missing);
         let folder = shard_dir(dir, *s);
+        let slurm = in_slurm.as_ref().and_then(|t| t.get(&s.index));
         let state = if missing.is_empty() {
-            "complete"
+            "complete".to_owned()
+        } else if let Some(state) = slurm {
+            format!("{state} in Slurm")
         } else if running(&folder) {
-            "running"
+            "running".to_owned()
         } else {
             resubmit.push(s.index.to_string());
-            if folder.exists() {
-                "stopped"
-            } else {
-                "not started (still queued, or never submitted)"
-            }
+            if folder.exists() { "stopped" } else { "not started" }.to_owned()
         };
         writeln!(out, "shard {:<10} {done} / {} done, {failed} failed, {state}", s.to_string(), done + missing.len())?;
     }
     if resubmit.is_empty() {
-        let merged = if done == total { "run `tuftsweep merge` for the whole sweep's results" } else { "" };
-        writeln!(out, "re-submit        nothing {merged}")?;
+        let why = if done == total {
+            "(every shard complete): run `tuftsweep merge` for the whole sweep's results"
+        } else {
+            "(every unfinished shard is running or in Slurm's queue)"
+        };
+        writeln!(out, "re-submit        nothing {why}")?;
     } else {
         writeln!(
             out,
-            "re-submit        sbatch --array={} {}   (the shards neither running nor complete; a task still queued shows as not started)",
+            "re-submit        sbatch --array={} {}   ({})",
             resubmit.join(","),
-            dir.join(SLURM_DIR).join(ARRAY_SCRIPT).display()
+            script.display(),
+            if in_slurm.is_some() {
+                "the shards neither complete, running, nor in Slurm's queue"
+            } else {
+                "the shards neither complete nor running; no squeue answered here, so a task still queued shows as not started"
+            }
         )?;
     }
     Ok(())
