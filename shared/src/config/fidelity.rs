@@ -38,6 +38,20 @@ impl Default for Reductions {
     }
 }
 
+/// Which pose of a segment a tooth's path is tested against for hooking (docs/model.md §4).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Hooking {
+    /// The segment's pose at the start of the step [P: the paper's test, per sub-step]: a segment
+    /// moving along with a tooth is tested as if it stood still, so the test is first order in
+    /// the segment's travel over the step.
+    #[default]
+    Start,
+    /// The tooth's path relative to the segment: the segment moves by its centre's velocity at
+    /// the start of the step times the step [R, issue 32: the step's own motion enters the test].
+    Swept,
+}
+
 /// The fidelity knobs: what the work–precision study varies.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -75,6 +89,8 @@ pub struct Fidelity {
     pub split_card_correction: bool,
     /// Overlap left uncorrected, as a fraction of d_f [0.01, R].
     pub allowed_overlap: f64,
+    /// What a tooth's path is tested against for hooking ["start", P; "swept", R].
+    pub hooking: Hooking,
     /// Fraction of a deeper overlap corrected per step [0.8, R].
     pub overlap_correction: f64,
     /// Contact-set rounds at most per step [10, R]: pairs that a solve's velocities would close
@@ -97,6 +113,7 @@ impl Default for Fidelity {
             anchor_compliance: 0.01,
             split_card_correction: true,
             allowed_overlap: 0.01,
+            hooking: Hooking::Start,
             overlap_correction: 0.8,
             contact_rounds: 10,
             reductions: Reductions::default(),
@@ -151,6 +168,7 @@ mod tests {
             ),
             (0.00375, 512, 0.01, true, 0.01, 0.8, 10)
         );
+        assert_eq!(f.hooking, Hooking::Start);
         let r = Reductions::default();
         assert!(
             r.skip_unreachable_layers

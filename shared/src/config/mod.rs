@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-pub use fidelity::{Fidelity, Reductions};
+pub use fidelity::{Fidelity, Hooking, Reductions};
 pub use machine::{Machine, GAUGE_RANGE, SPEED_RANGE};
 pub use material::{Material, MaterialPreset, MaterialProps};
 pub use point::Point;

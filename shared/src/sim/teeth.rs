@@ -87,9 +87,24 @@ impl Teeth {
     /// The first tooth (in column, tooth order) whose path over [t0, t1] comes within the capture
     /// distance of segment a–b's x–y projection; the closest one of that column.
     pub fn hook(&self, a: Vector3<f64>, b: Vector3<f64>, t0: f64, t1: f64) -> Option<Contact> {
+        self.hook_moving(a, b, Vector3::zeros(), t0, t1)
+    }
+
+    /// [`Self::hook`] for a segment that moves by `shift` over [t0, t1]: the tooth's path is
+    /// taken relative to the segment (its start pose), so a segment carried along with a tooth is
+    /// not hooked by the distance the tooth covered in the step.
+    pub fn hook_moving(
+        &self,
+        a: Vector3<f64>,
+        b: Vector3<f64>,
+        shift: Vector3<f64>,
+        t0: f64,
+        t1: f64,
+    ) -> Option<Contact> {
         let (pa, pb) = (Vector3::new(a.x, a.y, 0.0), Vector3::new(b.x, b.y, 0.0));
-        let (lo_x, hi_x) = (a.x.min(b.x) - self.capture, a.x.max(b.x) + self.capture);
-        let (lo_y, hi_y) = (a.y.min(b.y) - self.capture, a.y.max(b.y) + self.capture);
+        let (sx, sy) = (shift.x.abs(), shift.y.abs());
+        let (lo_x, hi_x) = (a.x.min(b.x) - self.capture - sx, a.x.max(b.x) + self.capture + sx);
+        let (lo_y, hi_y) = (a.y.min(b.y) - self.capture - sy, a.y.max(b.y) + self.capture + sy);
         for j in 0..self.columns {
             let Some(x1) = self.column_x(j, t1) else { continue };
             let x0 = self.column_x(j, t0).unwrap_or(self.x0);
@@ -102,7 +117,8 @@ impl Teeth {
                 if y < lo_y || y > hi_y {
                     continue;
                 }
-                let cp = closest_points(pa, pb, Vector3::new(x0, y, 0.0), Vector3::new(x1, y, 0.0));
+                let end = Vector3::new(x1 - shift.x, y - shift.y, 0.0);
+                let cp = closest_points(pa, pb, Vector3::new(x0, y, 0.0), end);
                 if cp.distance <= self.capture && best.is_none_or(|c| cp.distance < c.distance) {
                     best = Some(Contact { column: j, tooth: m, s: cp.s, tooth_at: cp.point_b, distance: cp.distance });
                 }
@@ -149,5 +165,27 @@ mod tests {
         // Parallel to the path, 0.03 mm beside it: outside the capture distance 0.026.
         let (a, b) = (Vector3::new(2.1, y + 0.03, 0.0), Vector3::new(2.3, y + 0.03, 0.0));
         assert!(t.hook(a, b, 0.0, 0.1).is_none());
+    }
+
+    /// The swept test takes the tooth's path relative to the moving segment: one carried along
+    /// with the tooth is not hooked, one moving into the tooth is hooked before the tooth's own
+    /// path reaches it, and the hooked point's offset from the tooth is the one at the crossing.
+    #[test]
+    fn a_moving_segment_is_hooked_by_the_relative_path() {
+        let t = teeth();
+        let y = t.tooth_y(0, 1);
+        let (a, b) = (Vector3::new(2.2, y - 0.3, 0.1), Vector3::new(2.2, y + 0.3, 0.1));
+        // Over [0.02, 0.06] column 0 goes from 2.1 to 2.3; a segment moving with it stays 0.1 ahead.
+        assert!(t.hook(a, b, 0.02, 0.06).is_some());
+        assert!(t.hook_moving(a, b, Vector3::new(0.2, 0.0, 0.0), 0.02, 0.06).is_none());
+        // Over [0, 0.02] the tooth goes from 2.0 to 2.1; a segment coming at it by 0.15 meets it.
+        assert!(t.hook(a, b, 0.0, 0.02).is_none());
+        let c = t.hook_moving(a, b, Vector3::new(-0.15, 0.0, 0.0), 0.0, 0.02).expect("hooked");
+        // They meet when 2.0 + 0.1 τ = 2.2 − 0.15 τ, τ = 0.8: the relative path's point is 2.2.
+        assert!(c.distance < 1e-12 && (c.tooth_at.x - 2.2).abs() < 1e-12 && (c.s - 0.5).abs() < 1e-9);
+        // Sideways motion too: a segment beside the path that moves onto it is hooked.
+        let (a, b) = (Vector3::new(2.1, y + 0.06, 0.0), Vector3::new(2.3, y + 0.06, 0.0));
+        assert!(t.hook(a, b, 0.0, 0.1).is_none());
+        assert!(t.hook_moving(a, b, Vector3::new(0.0, -0.06, 0.0), 0.0, 0.1).is_some());
     }
 }

@@ -1,5 +1,7 @@
 //! The classify stage: each fibre's role at the start of a step (held, gripped, free, carded by a
 //! tooth whose path crosses it, or withdrawn), and the anchor that a grip or a card puts on it.
+//! Hooking tests a tooth's path over the step against the segment at its start pose, or (swept)
+//! against the segment moving with its velocity then (`fidelity.hooking`).
 
 use nalgebra::Vector3;
 
@@ -45,7 +47,8 @@ impl Scene {
             }
             let hook = self.fibres[f].iter().enumerate().find_map(|(k, s)| {
                 let (a, b) = s.ends(l);
-                self.teeth.hook(a, b, t0, t1).map(|c| (k, c))
+                let shift = if self.params.swept_hooking { s.v * (t1 - t0) } else { Vector3::zeros() };
+                self.teeth.hook_moving(a, b, shift, t0, t1).map(|c| (k, c))
             });
             let Some((segment, c)) = hook else { continue };
             let along = (c.s - 0.5) * l;
