@@ -200,3 +200,29 @@ fn a_worker_dies_with_its_coordinator_mid_case_and_the_restart_does_not_meet_it(
     assert_eq!(csv_column(&out.join("cases.csv"), "status"), ["done"]);
     eprintln!("the worker was gone {gone_after:?} after its coordinator's SIGKILL");
 }
+
+/// `compare` pairs two cases files case by case; a file it cannot read, or a value that is not
+/// a number, exits 2 naming the file, the line and the column.
+#[test]
+fn compare_pairs_cases_and_refuses_a_bad_file_by_name() {
+    let dir = temp_dir("compare");
+    let head = "key,speed_rpm,gauge_thou,tuft,layer,status,w_percent,carded,seconds,penetration_df,grip_error_mm,card_error_mm\n";
+    let (a, b, bad) = (dir.join("a.csv"), dir.join("b.csv"), dir.join("bad.csv"));
+    let rows = |ws: [f64; 3]| {
+        let mut t = head.to_string();
+        for (l, w) in ws.iter().enumerate() {
+            t.push_str(&format!("k{l},500,8,0,{},done,{w},true,1.5,0.01,0,0\n", l + 1));
+        }
+        t
+    };
+    std::fs::write(&a, rows([70.0, 60.0, 50.0])).expect("write a");
+    std::fs::write(&b, rows([69.0, 58.0, 50.0])).expect("write b");
+    std::fs::write(&bad, format!("{head}k,500,8,0,1,done,70,maybe,1,0,0,0\n")).expect("write bad");
+    let o = tuftsweep(&["compare", s(&a), "--against", s(&b)]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.contains("| 500/8 | 3 |") && out.contains("ΔW = 1.00 ±"), "{out}");
+    refused(&["compare", s(&bad), "--against", s(&b)], &["bad.csv", "line 2", "carded"]);
+    refused(&["compare", s(&dir.join("none.csv")), "--against", s(&b)], &["none.csv"]);
+    refused(&["compare", s(&a), "--against", s(&b), "--within", "-1"], &["--within"]);
+}

@@ -149,6 +149,20 @@ enum Command {
         #[command(subcommand)]
         command: BenchCommand,
     },
+    /// Pair two sets of finished cases case by case (speed, gauge, tuft, layer) and print the
+    /// paired ΔW per point, pooled, the test of one common shift, times and invariants (Markdown).
+    Compare {
+        /// Side A: `cases.csv` files or run folders (their `cases.csv`).
+        #[arg(required = true, num_args = 1..)]
+        a: Vec<PathBuf>,
+        /// Side B, the side A is measured against.
+        #[arg(long, required = true, num_args = 1..)]
+        against: Vec<PathBuf>,
+        /// The accuracy bound, pp: the pooled 95 % interval inside ±this, no point off by more
+        /// than this + 2 SE.
+        #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+        within: f64,
+    },
     /// Run one case (parameter point, tuft, layer) in-process and print its result.
     Case {
         /// Taker-in speed, rpm (overrides the configuration's machine.taker_in_speed_rpm).
@@ -339,6 +353,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 json,
                 cases: cases.as_deref(),
             })
+        }
+        Command::Compare { a, against, within } => {
+            crate::compare_cmd::run(&crate::compare_cmd::Plan { a, b: against, within })
         }
         Command::Case { speed, gauge, tuft, layer, config, json, snapshot, time_limit } => {
             let args = crate::case_cmd::CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit };

@@ -6,6 +6,7 @@ use clap::Parser;
 mod bench_cmd;
 mod case_cmd;
 mod cli;
+mod compare_cmd;
 mod dispatch;
 mod input;
 mod lcp_cmd;
