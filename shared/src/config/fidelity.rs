@@ -52,6 +52,13 @@ pub enum Hooking {
     Swept,
 }
 
+impl Hooking {
+    /// The paper's test (the default).
+    pub fn is_start(&self) -> bool {
+        *self == Hooking::Start
+    }
+}
+
 /// The fidelity knobs: what the work–precision study varies.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -89,7 +96,10 @@ pub struct Fidelity {
     pub split_card_correction: bool,
     /// Overlap left uncorrected, as a fraction of d_f [0.01, R].
     pub allowed_overlap: f64,
-    /// What a tooth's path is tested against for hooking ["start", P; "swept", R].
+    /// What a tooth's path is tested against for hooking ["start", P; "swept", R]. Left out of
+    /// the written configuration at its default, so that a configuration that does not set it
+    /// keeps the case keys it had before the field existed (its run folders resume).
+    #[serde(skip_serializing_if = "Hooking::is_start")]
     pub hooking: Hooking,
     /// Fraction of a deeper overlap corrected per step [0.8, R].
     pub overlap_correction: f64,
