@@ -156,6 +156,8 @@ pub struct Comparison {
     pub seconds: (Vec<f64>, Vec<f64>),
     /// Per invariant, both sides' values over the paired cases.
     pub invariants: [(Vec<f64>, Vec<f64>); 3],
+    /// Cases only in A, only in B, and in both but carded on neither (left out).
+    pub unpaired: (usize, usize, usize),
 }
 
 /// Pairs the two sides.
@@ -164,9 +166,14 @@ pub fn compare(a: &BTreeMap<CaseId, Case>, b: &BTreeMap<CaseId, Case>) -> Compar
     let mut all = Vec::new();
     let mut seconds = (Vec::new(), Vec::new());
     let mut invariants: [(Vec<f64>, Vec<f64>); 3] = Default::default();
+    let (mut only_a, mut uncarded) = (0, 0);
     for (id, ca) in a {
-        let Some(cb) = b.get(id) else { continue };
+        let Some(cb) = b.get(id) else {
+            only_a += 1;
+            continue;
+        };
         if !(ca.carded || cb.carded) {
+            uncarded += 1;
             continue;
         }
         // Points in numeric order, written as the files write them.
@@ -190,7 +197,10 @@ pub fn compare(a: &BTreeMap<CaseId, Case>, b: &BTreeMap<CaseId, Case>) -> Compar
             PointRow { point: (s, g), w, d: Summary::of(&d), rms }
         })
         .collect();
-    Comparison { chi2: common_shift(&points), points, pooled: Summary::of(&all), seconds, invariants }
+    // Every case of B that A lacks: B's cases less those A shares with it.
+    let only_b = b.len() - (a.len() - only_a);
+    let unpaired = (only_a, only_b, uncarded);
+    Comparison { chi2: common_shift(&points), points, pooled: Summary::of(&all), seconds, invariants, unpaired }
 }
 
 /// χ² of the points' ΔW about their inverse-variance weighted mean.
@@ -212,20 +222,26 @@ fn fmt(x: Option<f64>, digits: usize) -> String {
     x.map_or_else(|| "–".into(), |v| format!("{v:.digits$}"))
 }
 
-fn spread(v: &[f64]) -> String {
+fn sorted(v: &[f64]) -> Vec<f64> {
     let mut s = v.to_vec();
     s.sort_by(f64::total_cmp);
+    s
+}
+
+fn spread(v: &[f64]) -> String {
+    let s = sorted(v);
     let q = |p: f64| quantile_sorted(&s, p).map_or_else(|| "–".into(), |x| format!("{x:.3e}"));
     format!("{} / {} / {}", q(0.5), q(0.99), q(1.0))
 }
 
 /// The report, as Markdown.
-pub fn report(c: &Comparison, plan: &Plan, counts: [usize; 4]) -> String {
+/// `not_done`: cases of either side's files that are not `done`.
+pub fn report(c: &Comparison, plan: &Plan, not_done: usize) -> String {
     let names = |ps: &[PathBuf]| ps.iter().map(|p| format!("`{}`", p.display())).collect::<Vec<_>>().join(", ");
     let mut s = String::new();
     let _ = writeln!(s, "# A against B, paired case by case (speed, gauge, tuft, layer)\n");
     let _ = writeln!(s, "- A: {}\n- B: {}", names(&plan.a), names(&plan.b));
-    let [only_a, only_b, not_done, uncarded] = counts;
+    let (only_a, only_b, uncarded) = c.unpaired;
     let _ = writeln!(
         s,
         "- {} cases paired (done on both sides, carded on one at least); {uncarded} carded on neither left out; \
@@ -289,11 +305,7 @@ pub fn report(c: &Comparison, plan: &Plan, counts: [usize; 4]) -> String {
         }
     }
     let (ta, tb): (f64, f64) = (c.seconds.0.iter().sum(), c.seconds.1.iter().sum());
-    let med = |v: &[f64]| {
-        let mut s = v.to_vec();
-        s.sort_by(f64::total_cmp);
-        quantile_sorted(&s, 0.5)
-    };
+    let med = |v: &[f64]| quantile_sorted(&sorted(v), 0.5);
     let _ = writeln!(
         s,
         "- **Time** over the paired cases: A {ta:.0} s, B {tb:.0} s, A/B = {} (a case's median: A {} s, B {} s). \
@@ -318,19 +330,17 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let (a, nd_a) = read_side(&plan.a)?;
     let (b, nd_b) = read_side(&plan.b)?;
     let c = compare(&a, &b);
-    let only_a = a.keys().filter(|k| !b.contains_key(*k)).count();
-    let only_b = b.keys().filter(|k| !a.contains_key(*k)).count();
-    let uncarded = a.iter().filter(|(k, ca)| b.get(*k).is_some_and(|cb| !ca.carded && !cb.carded)).count();
     if c.pooled.n == 0 {
         return Err(bad(format!(
-            "no carded case is done on both sides ({} cases in A, {} in B, {only_a} only in A)",
+            "no carded case is done on both sides ({} cases in A, {} in B, {} only in A)",
             a.len(),
-            b.len()
+            b.len(),
+            c.unpaired.0
         )));
     }
     #[allow(clippy::print_stdout)]
     {
-        print!("{}", report(&c, plan, [only_a, only_b, nd_a + nd_b, uncarded]));
+        print!("{}", report(&c, plan, nd_a + nd_b));
     }
     Ok(())
 }
@@ -364,6 +374,7 @@ mod tests {
         ]);
         let c = compare(&a, &b);
         assert_eq!(c.pooled.n, 2, "layer 1 carded on neither side, 900/8 and 700/8 on one side only");
+        assert_eq!(c.unpaired, (1, 1, 1));
         assert_eq!(c.points.len(), 1);
         assert!((c.pooled.mean.unwrap_or(f64::NAN) - 0.5).abs() < 1e-12);
         assert!(c.chi2.is_none(), "one point: no test of a common shift");

@@ -120,7 +120,7 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         max_splits: f.max_splits,
         anchor_compliance: f.anchor_compliance,
         split_card_correction: f.split_card_correction,
-        swept_hooking: f.hooking == crate::config::Hooking::Swept,
+        hooking: f.hooking,
     }
 }
 

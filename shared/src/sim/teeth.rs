@@ -85,22 +85,11 @@ impl Teeth {
     }
 
     /// The first tooth (in column, tooth order) whose path over [t0, t1] comes within the capture
-    /// distance of segment a–b's x–y projection; the closest one of that column.
-    pub fn hook(&self, a: Vector3<f64>, b: Vector3<f64>, t0: f64, t1: f64) -> Option<Contact> {
-        self.hook_moving(a, b, Vector3::zeros(), t0, t1)
-    }
-
-    /// [`Self::hook`] for a segment that moves by `shift` over [t0, t1]: the tooth's path is
-    /// taken relative to the segment (its start pose), so a segment carried along with a tooth is
+    /// distance of segment a–b's x–y projection; the closest one of that column. The segment
+    /// moves by `shift` over [t0, t1] (zero: it stands at its start pose, the paper's test): the
+    /// tooth's path is taken relative to the segment, so a segment carried along with a tooth is
     /// not hooked by the distance the tooth covered in the step.
-    pub fn hook_moving(
-        &self,
-        a: Vector3<f64>,
-        b: Vector3<f64>,
-        shift: Vector3<f64>,
-        t0: f64,
-        t1: f64,
-    ) -> Option<Contact> {
+    pub fn hook(&self, a: Vector3<f64>, b: Vector3<f64>, shift: Vector3<f64>, t0: f64, t1: f64) -> Option<Contact> {
         let (pa, pb) = (Vector3::new(a.x, a.y, 0.0), Vector3::new(b.x, b.y, 0.0));
         let (sx, sy) = (shift.x.abs(), shift.y.abs());
         let (lo_x, hi_x) = (a.x.min(b.x) - self.capture - sx, a.x.max(b.x) + self.capture + sx);
@@ -158,13 +147,13 @@ mod tests {
         let y = t.tooth_y(0, 1);
         // Across the path at x = 2.2, reached by column 0 between t = 0.02 and 0.06.
         let (a, b) = (Vector3::new(2.2, y - 0.3, 0.1), Vector3::new(2.2, y + 0.3, 0.1));
-        let c = t.hook(a, b, 0.02, 0.06).expect("hooked");
+        let c = t.hook(a, b, Vector3::zeros(), 0.02, 0.06).expect("hooked");
         assert_eq!((c.column, c.tooth), (0, 1));
         assert!((c.s - 0.5).abs() < 1e-9 && c.distance < 1e-12);
-        assert!(t.hook(a, b, 0.06, 0.1).is_none(), "the tooth has passed");
+        assert!(t.hook(a, b, Vector3::zeros(), 0.06, 0.1).is_none(), "the tooth has passed");
         // Parallel to the path, 0.03 mm beside it: outside the capture distance 0.026.
         let (a, b) = (Vector3::new(2.1, y + 0.03, 0.0), Vector3::new(2.3, y + 0.03, 0.0));
-        assert!(t.hook(a, b, 0.0, 0.1).is_none());
+        assert!(t.hook(a, b, Vector3::zeros(), 0.0, 0.1).is_none());
     }
 
     /// The swept test takes the tooth's path relative to the moving segment: one carried along
@@ -176,16 +165,16 @@ mod tests {
         let y = t.tooth_y(0, 1);
         let (a, b) = (Vector3::new(2.2, y - 0.3, 0.1), Vector3::new(2.2, y + 0.3, 0.1));
         // Over [0.02, 0.06] column 0 goes from 2.1 to 2.3; a segment moving with it stays 0.1 ahead.
-        assert!(t.hook(a, b, 0.02, 0.06).is_some());
-        assert!(t.hook_moving(a, b, Vector3::new(0.2, 0.0, 0.0), 0.02, 0.06).is_none());
+        assert!(t.hook(a, b, Vector3::zeros(), 0.02, 0.06).is_some());
+        assert!(t.hook(a, b, Vector3::new(0.2, 0.0, 0.0), 0.02, 0.06).is_none());
         // Over [0, 0.02] the tooth goes from 2.0 to 2.1; a segment coming at it by 0.15 meets it.
-        assert!(t.hook(a, b, 0.0, 0.02).is_none());
-        let c = t.hook_moving(a, b, Vector3::new(-0.15, 0.0, 0.0), 0.0, 0.02).expect("hooked");
+        assert!(t.hook(a, b, Vector3::zeros(), 0.0, 0.02).is_none());
+        let c = t.hook(a, b, Vector3::new(-0.15, 0.0, 0.0), 0.0, 0.02).expect("hooked");
         // They meet when 2.0 + 0.1 τ = 2.2 − 0.15 τ, τ = 0.8: the relative path's point is 2.2.
         assert!(c.distance < 1e-12 && (c.tooth_at.x - 2.2).abs() < 1e-12 && (c.s - 0.5).abs() < 1e-9);
         // Sideways motion too: a segment beside the path that moves onto it is hooked.
         let (a, b) = (Vector3::new(2.1, y + 0.06, 0.0), Vector3::new(2.3, y + 0.06, 0.0));
-        assert!(t.hook(a, b, 0.0, 0.1).is_none());
-        assert!(t.hook_moving(a, b, Vector3::new(0.0, -0.06, 0.0), 0.0, 0.1).is_some());
+        assert!(t.hook(a, b, Vector3::zeros(), 0.0, 0.1).is_none());
+        assert!(t.hook(a, b, Vector3::new(0.0, -0.06, 0.0), 0.0, 0.1).is_some());
     }
 }

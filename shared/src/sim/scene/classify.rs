@@ -6,6 +6,7 @@
 use nalgebra::Vector3;
 
 use super::Scene;
+use crate::config::Hooking;
 use crate::sim::chain::{joint_points, Anchor};
 use crate::sim::projection::Looked;
 use crate::sim::roles::{arc_length, card_wins, first_crossing, Grip, Hook, Role};
@@ -47,8 +48,11 @@ impl Scene {
             }
             let hook = self.fibres[f].iter().enumerate().find_map(|(k, s)| {
                 let (a, b) = s.ends(l);
-                let shift = if self.params.swept_hooking { s.v * (t1 - t0) } else { Vector3::zeros() };
-                self.teeth.hook_moving(a, b, shift, t0, t1).map(|c| (k, c))
+                let shift = match self.params.hooking {
+                    Hooking::Start => Vector3::zeros(),
+                    Hooking::Swept => s.v * (t1 - t0),
+                };
+                self.teeth.hook(a, b, shift, t0, t1).map(|c| (k, c))
             });
             let Some((segment, c)) = hook else { continue };
             let along = (c.s - 0.5) * l;

@@ -89,9 +89,8 @@ pub struct SceneParams {
     pub anchor_compliance: f64,
     /// A card's correction velocity moves its fibre in a step but is not kept after it.
     pub split_card_correction: bool,
-    /// Hooking tests the tooth's path against the segment moving over the step
-    /// (`fidelity.hooking = "swept"`), not standing at its start pose.
-    pub swept_hooking: bool,
+    /// What a tooth's path is tested against for hooking (`fidelity.hooking`).
+    pub hooking: crate::config::Hooking,
 }
 
 /// The state of a case in progress.
