@@ -399,6 +399,38 @@ fn eliminate(
     ChainDynamics { a, v_free, v_bias }
 }
 
+/// `a b` for fixed sizes without the 3 × 3 blocks of `b` that are exactly zero (`K` and `C`
+/// multiples of 3). nalgebra's product of fixed-size matrices sums each entry's terms in
+/// ascending order of k (`gemm` as column axpys), and so does this; a term left out is a signed
+/// zero, which leaves a sum unchanged. So the result is nalgebra's bit for bit, but for the sign
+/// of an entry whose terms are all zero. The elimination's matrices are mostly zero blocks (a
+/// joint row touches 2 of 3 segments, M⁻¹ is block diagonal), so this does a fraction of the
+/// work; one test a block, not a term, keeps its branches few and predictable.
+fn times_sparse<const R: usize, const K: usize, const C: usize>(
+    a: &SMatrix<f64, R, K>,
+    b: &SMatrix<f64, K, C>,
+) -> SMatrix<f64, R, C> {
+    let mut out = SMatrix::<f64, R, C>::zeros();
+    for jb in (0..C).step_by(3) {
+        for kb in (0..K).step_by(3) {
+            if b.fixed_view::<3, 3>(kb, jb).iter().all(|&x| x == 0.0) {
+                continue;
+            }
+            for j in jb..jb + 3 {
+                for k in kb..kb + 3 {
+                    let x = b[(k, j)];
+                    // Column-major storage: column j of `out`, column k of `a`.
+                    let (o, y) = (&mut out.as_mut_slice()[j * R..(j + 1) * R], &a.as_slice()[k * R..(k + 1) * R]);
+                    for i in 0..R {
+                        o[i] += y[i] * x;
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 /// [`chain_dynamics`]'s two eliminations for the default fibre of three segments, in fixed-size
 /// matrices (18 velocities, 6 joint rows, 3 anchor rows): the same formulas without a heap
 /// allocation or a general matrix product per step, stored into `out`.
@@ -416,15 +448,17 @@ fn eliminate_three(
     let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Const::<9>, Const::<18>);
     let gj = g.fixed_rows::<6>(0).into_owned();
     let bj = b.fixed_rows::<6>(0).into_owned();
-    let gm = gj * minv;
-    let Some(chol) = (gm * gj.transpose()).cholesky() else { return out.store(&minv, &nu, None) };
+    let gm = times_sparse(&gj, &minv);
+    let Some(chol) = (times_sparse(&gm, &gj.transpose())).cholesky() else { return out.store(&minv, &nu, None) };
     let mut v_free = nu + gm.transpose() * chol.solve(&(bj - gj * nu));
-    let mut a = minv - gm.transpose() * chol.solve(&gm);
+    // M⁻¹Gᵀ S⁻¹ G M⁻¹ = gmᵀ Y, entry by entry the transpose of Yᵀ gm (the same products summed in
+    // the same order), which skips gm's zeros.
+    let mut a = minv - times_sparse(&chol.solve(&gm).transpose(), &gm).transpose();
     let mut v_bias = None;
     if let Some(correction) = correction {
         let ga = g.fixed_rows::<3>(6).into_owned();
         let ba = b.fixed_rows::<3>(6).into_owned();
-        let ag = a * ga.transpose();
+        let ag = times_sparse(&a, &ga.transpose());
         let sa = ga * ag + Matrix3::identity() * compliance;
         if let Some(ca) = sa.cholesky() {
             v_free += ag * ca.solve(&(ba - ga * v_free));
@@ -475,6 +509,70 @@ mod tests {
             assert_eq!(d.v_bias.is_some(), a.is_some());
             if let (Some(db), Some(eb)) = (&d.v_bias, &e.v_bias) {
                 assert!((db - eb).amax() <= 1e-12 * eb.amax().max(1.0));
+            }
+        }
+    }
+
+    /// nalgebra's dense products of the elimination, as `eliminate_three` had them before it
+    /// skipped the zeros: the oracle of the test below.
+    fn eliminate_three_dense(segs: &[SegmentState], m: &SegmentInertia, anchor: Option<&Anchor>) -> ChainDynamics {
+        let (h, baumgarte, compliance) = (0.003, 0.2, 0.01 / m.mass);
+        let minv: M18 = inverse_mass_in(segs, m, Const::<18>);
+        let nu: SVector<f64, 18> = velocity_vector_in(segs, Const::<18>);
+        let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Const::<9>, Const::<18>);
+        let (gj, bj) = (g.fixed_rows::<6>(0).into_owned(), b.fixed_rows::<6>(0).into_owned());
+        let gm = gj * minv;
+        let chol = (gm * gj.transpose()).cholesky().expect("S is SPD");
+        let mut v_free = nu + gm.transpose() * chol.solve(&(bj - gj * nu));
+        let mut a = minv - gm.transpose() * chol.solve(&gm);
+        let mut v_bias = None;
+        if let Some(correction) = correction {
+            let (ga, ba) = (g.fixed_rows::<3>(6).into_owned(), b.fixed_rows::<3>(6).into_owned());
+            let ag = a * ga.transpose();
+            let ca = (ga * ag + Matrix3::identity() * compliance).cholesky().expect("S_a is SPD");
+            v_free += ag * ca.solve(&(ba - ga * v_free));
+            v_bias = Some(ag * ca.solve(&correction));
+            a -= ag * ca.solve(&ag.transpose());
+        }
+        let mut out = ChainDynamics::given(DVector::zeros(0));
+        out.store(&a, &v_free, v_bias.as_ref());
+        out
+    }
+
+    /// Skipping the zeros changes no bit: on random chains, moving and turning, with and without
+    /// an anchor on each segment, A, ν_free and the bias equal the dense products' exactly.
+    #[test]
+    fn skipping_zeros_gives_the_dense_products_bit_for_bit() {
+        let mut r = crate::rng::Rng::new(32);
+        let v3 = |r: &mut crate::rng::Rng, s: f64| Vector3::from(r.unit_vector()) * r.range(0.0, s);
+        for trial in 0..300 {
+            let mut pts = vec![v3(&mut r, 2.0)];
+            for _ in 0..3 {
+                let next = pts[pts.len() - 1] + Vector3::from(r.unit_vector());
+                pts.push(next);
+            }
+            let mut segs = segments_from_points(&pts, v3(&mut r, 5.0));
+            for s in &mut segs {
+                s.v += v3(&mut r, 1.0);
+                s.w = v3(&mut r, 3.0);
+                s.w -= s.axis * s.axis.dot(&s.w);
+                // Joints a little apart, as a step leaves them before the projection.
+                s.centre += v3(&mut r, 1e-3);
+            }
+            let seg = trial % 3;
+            let an = Anchor {
+                segment: seg,
+                along: r.range(-0.5, 0.5),
+                target: segs[seg].centre + v3(&mut r, 0.05),
+                velocity: v3(&mut r, 5.0),
+                max_correction: 4.0,
+            };
+            for a in [None, Some(&an)] {
+                let want = eliminate_three_dense(&segs, &M, a);
+                let got = chain_dynamics(&segs, &M, a, 0.003, 0.2, 0.01);
+                assert_eq!(got.a, want.a, "trial {trial}: A");
+                assert_eq!(got.v_free, want.v_free, "trial {trial}: v_free");
+                assert_eq!(got.v_bias, want.v_bias, "trial {trial}: bias");
             }
         }
     }

@@ -212,6 +212,9 @@ impl Scene {
         let by_rotation = w_max * p.h / p.max_rotation;
         let max_splits = p.max_splits.max(1);
         let mut k = (by_rotation.ceil() as u32).clamp(1, max_splits);
+        if tracing::enabled!(tracing::Level::TRACE) {
+            self.trace_split(k);
+        }
         let (h_sub, max_rotation) = (p.h, p.max_rotation);
         let mut done = 0.0;
         let retry_depth = NEW_OVERLAP_RETRY * 2.0 * self.params.radius;
@@ -267,6 +270,29 @@ impl Scene {
             }
             done += self.h;
         }
+    }
+
+    /// What set a sub-step's split into `k` steps: the fastest-turning fibre and its role, and how
+    /// many fibres turn fast enough to need half, a quarter or a tenth of the split on their own,
+    /// and the split the fibres that are not carded would need (`RUST_LOG=shared::sim::scene=trace`; docs/notes/2026-12-24-what-sets-the-step.md).
+    fn trace_split(&self, k: u32) {
+        let p = &self.params;
+        let spins: Vec<f64> = self.fibres.iter().map(|f| f.iter().map(|s| s.w.norm()).fold(0.0, f64::max)).collect();
+        let fastest = (0..spins.len()).max_by(|&a, &b| spins[a].total_cmp(&spins[b]));
+        let needing = |share: f64| spins.iter().filter(|&&w| w * p.h / p.max_rotation > share * f64::from(k)).count();
+        let others = spins.iter().zip(&self.roles).filter(|(_, r)| !matches!(r, Role::Carded(_)));
+        let without_carded = (others.map(|(&w, _)| w).fold(0.0, f64::max) * p.h / p.max_rotation).ceil();
+        tracing::trace!(
+            step = self.steps,
+            k,
+            fibre = fastest,
+            role = fastest.map(|f| self.roles[f].name()),
+            over_half = needing(0.5),
+            over_quarter = needing(0.25),
+            over_tenth = needing(0.1),
+            without_carded,
+            "split"
+        );
     }
 
     /// The largest speed relative to the feed of a segment's point (centre speed plus half a
