@@ -282,6 +282,13 @@ impl Scene {
         let needing = |share: f64| spins.iter().filter(|&&w| w * p.h / p.max_rotation > share * f64::from(k)).count();
         let others = spins.iter().zip(&self.roles).filter(|(_, r)| !matches!(r, Role::Carded(_)));
         let without_carded = (others.map(|(&w, _)| w).fold(0.0, f64::max) * p.h / p.max_rotation).ceil();
+        let mut touching = vec![false; spins.len()];
+        for l in self.pairs.iter().filter(|l| l.gap <= 0.5 * p.radius) {
+            touching[l.key[0]] = true;
+            touching[l.key[2]] = true;
+        }
+        let in_contact = spins.iter().zip(&touching).filter(|(_, &t)| t);
+        let in_contact = (in_contact.map(|(&w, _)| w).fold(0.0, f64::max) * p.h / p.max_rotation).ceil();
         tracing::trace!(
             step = self.steps,
             k,
@@ -291,6 +298,7 @@ impl Scene {
             over_quarter = needing(0.25),
             over_tenth = needing(0.1),
             without_carded,
+            in_contact,
             "split"
         );
     }
