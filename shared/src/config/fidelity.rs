@@ -59,6 +59,11 @@ impl Hooking {
     }
 }
 
+/// True for exactly 0 (a knob at its default "off", left out of the written configuration).
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
+}
+
 /// The fidelity knobs: what the work–precision study varies.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -101,6 +106,13 @@ pub struct Fidelity {
     /// keeps the case keys it had before the field existed (its run folders resume).
     #[serde(skip_serializing_if = "Hooking::is_start")]
     pub hooking: Hooking,
+    /// A fibre's elimination (its A and the factors of its joint and anchor rows) is kept and
+    /// reused in later steps while none of its segments has turned more than this since it was
+    /// made, and its anchor is the same, rad [0: made anew every step, the paper's
+    /// Stewart–Trinkle step; > 0, R: issue 32's item 3]. Left out of the written configuration at
+    /// 0, so that the case keys stay those of the configurations before the field.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub elimination_reuse_rad: f64,
     /// Fraction of a deeper overlap corrected per step [0.8, R].
     pub overlap_correction: f64,
     /// Contact-set rounds at most per step [10, R]: pairs that a solve's velocities would close
@@ -124,6 +136,7 @@ impl Default for Fidelity {
             split_card_correction: true,
             allowed_overlap: 0.01,
             hooking: Hooking::Start,
+            elimination_reuse_rad: 0.0,
             overlap_correction: 0.8,
             contact_rounds: 10,
             reductions: Reductions::default(),
@@ -143,6 +156,7 @@ pub(super) const FIDELITY_FIELDS: &Fields<Fidelity> = &[
     (Range::real("fidelity.anchor_compliance", 0.0, 1000.0, "", "0.01"), |f| Some(f.anchor_compliance)),
     (Range::real("fidelity.allowed_overlap", 0.0, 1.0, "d_f", "0.01"), |f| Some(f.allowed_overlap)),
     (Range::real("fidelity.overlap_correction", 0.0, 1.0, "", "0.8"), |f| Some(f.overlap_correction)),
+    (Range::real("fidelity.elimination_reuse_rad", 0.0, 0.1, "rad", "0 (off)"), |f| Some(f.elimination_reuse_rad)),
     (Range::int("fidelity.contact_rounds", 1, 1000, "", "10"), |f| Some(f64::from(f.contact_rounds))),
 ];
 
@@ -179,6 +193,7 @@ mod tests {
             (0.00375, 512, 0.01, true, 0.01, 0.8, 10)
         );
         assert_eq!(f.hooking, Hooking::Start);
+        assert_eq!(f.elimination_reuse_rad, 0.0);
         let r = Reductions::default();
         assert!(
             r.skip_unreachable_layers

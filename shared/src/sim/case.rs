@@ -79,6 +79,9 @@ pub struct CaseResult {
     pub fibres_carded: u32,
     /// The solver over the case.
     pub solver: SolverStats,
+    /// Fibre eliminations made anew and reused (`fidelity.elimination_reuse_rad`).
+    #[serde(default)]
+    pub eliminations: [u64; 2],
     /// The invariants over the case.
     pub invariants: Invariants,
     /// Seconds per stage.
@@ -121,6 +124,7 @@ pub fn scene_params(cfg: &CaseConfig, t: &TakerIn, props: &FibreProps) -> SceneP
         anchor_compliance: f.anchor_compliance,
         split_card_correction: f.split_card_correction,
         hooking: f.hooking,
+        elimination_reuse: f.elimination_reuse_rad,
     }
 }
 
@@ -225,6 +229,7 @@ pub(super) fn run_first_columns(
             fibres_withdrawn: withdrawn,
             fibres_carded: 0,
             solver: SolverStats::default(),
+            eliminations: [0; 2],
             invariants: Invariants::default(),
             stages: StageTimes::default(),
             seconds: start.elapsed().as_secs_f64(),
@@ -320,6 +325,7 @@ pub(super) fn run_first_columns(
         fibres_withdrawn: withdrawn,
         fibres_carded: scene.ever_carded.iter().filter(|&&c| c).count() as u32,
         solver: scene.solver,
+        eliminations: scene.eliminations,
         invariants: scene.invariants,
         stages,
         seconds: start.elapsed().as_secs_f64(),

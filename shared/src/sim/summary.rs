@@ -267,6 +267,7 @@ mod tests {
                 worst_error: 2e-5,
                 ..SolverStats::default()
             },
+            eliminations: [0; 2],
             invariants: Invariants {
                 penetration: 0.02,
                 grip_position_error: 0.0102,

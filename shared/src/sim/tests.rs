@@ -203,3 +203,36 @@ fn a_step_allocates_nothing_per_fibre() {
     eprintln!("a step: {few} allocations with 10 fibres, {many} with 40");
     assert!(many < few + 30, "10 fibres: {few} allocations a step, 40 fibres: {many}");
 }
+
+/// With the elimination reused while a fibre has turned at most one rotation limit
+/// (`fidelity.elimination_reuse_rad`; both fibres here turn about a limit a step, so half of one
+/// reuses almost nothing), the collision still conserves momentum, gains no energy, does not
+/// penetrate and stays in the cone, and the fibres end within 0.05 d_f of where the paper's
+/// scheme (every elimination made anew) puts them. Measured: 0.029 d_f at one limit, 0.064 at
+/// two, 0.14 at four, against 0.003 for the paper's scheme at twice the rotation limit: a stale
+/// A errs at first order in the turn since it was made, where a longer step errs at higher order
+/// (docs/notes/2026-12-24-what-sets-the-step.md).
+#[test]
+fn a_collision_with_reused_eliminations_keeps_the_invariants_and_the_path() {
+    let (mut paper, mut reused) = (thrown_across(0.25), thrown_across(0.25));
+    reused.params.elimination_reuse = reused.params.max_rotation;
+    let (p0, e0) = (momentum_x(&reused), kinetic_energy(&reused));
+    for _ in 0..40 {
+        paper.step();
+        reused.step();
+    }
+    assert_eq!(paper.eliminations[1], 0, "the paper's scheme reuses nothing");
+    let [made, kept] = reused.eliminations;
+    assert!(kept > 0, "{made} made, {kept} reused");
+    assert!(reused.solver.solves > 0 && reused.solver.not_converged == 0);
+    let (p1, e1) = (momentum_x(&reused), kinetic_energy(&reused));
+    assert!((p1 - p0).abs() < 1e-3 * p0.abs(), "momentum {p0} → {p1}");
+    assert!(e1 <= e0 * (1.0 + 1e-6), "energy {e0} → {e1}");
+    assert!(reused.invariants.penetration < 0.1 && reused.invariants.cone_excess < 1e-3, "{:?}", reused.invariants);
+    let d = 2.0 * reused.params.radius;
+    let off =
+        paper.fibres.iter().flatten().zip(reused.fibres.iter().flatten()).map(|(a, b)| (a.centre - b.centre).norm());
+    let off = off.fold(0.0, f64::max) / d;
+    eprintln!("reused eliminations: {made} made, {kept} reused; centres {off:.2e} d_f off the paper's scheme");
+    assert!(off > 0.0 && off < 0.05, "centres {off} d_f off the paper's scheme");
+}

@@ -251,6 +251,7 @@ mod tests {
         assert_ne!(changed(&|c| c.fidelity.reductions.split_islands = false), base);
         // A knob left out of the written configuration at its default still enters the key when set.
         assert_ne!(changed(&|c| c.fidelity.hooking = crate::config::Hooking::Swept), base);
+        assert_ne!(changed(&|c| c.fidelity.elimination_reuse_rad = 0.002), base);
         assert_ne!(changed(&|c| c.solver.time_limit = Some(1.0)), base);
         assert_ne!(changed(&|c| c.solver.method = crate::lcp::Method::Lemke), base);
         assert_ne!(changed(&|c| c.tuft.box_mm[2] = 0.4), base);

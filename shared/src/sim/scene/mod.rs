@@ -91,6 +91,9 @@ pub struct SceneParams {
     pub split_card_correction: bool,
     /// What a tooth's path is tested against for hooking (`fidelity.hooking`).
     pub hooking: crate::config::Hooking,
+    /// A fibre's elimination is reused while no segment has turned more than this since, rad
+    /// (`fidelity.elimination_reuse_rad`; 0: made anew every step).
+    pub elimination_reuse: f64,
 }
 
 /// The state of a case in progress.
@@ -136,6 +139,10 @@ pub struct Scene {
     velocity_buffers: (Vec<DVector<f64>>, Vec<DVector<f64>>, DVector<f64>),
     /// Every fibre's eliminated dynamics of the last step, kept for their buffers.
     dynamics_buffer: Vec<ChainDynamics>,
+    /// Per fibre, its elimination kept for reuse (`fidelity.elimination_reuse_rad` on).
+    kept: Vec<Option<solve::Kept>>,
+    /// Eliminations made and reused so far.
+    pub eliminations: [u64; 2],
     /// Steps taken (sub-steps and their parts), retried ones included.
     pub steps: u32,
     /// Steps taken again, split finer, because the solve made a segment turn too far or the step
@@ -187,6 +194,8 @@ impl Scene {
             retry_fibres: Vec::new(),
             velocity_buffers: (Vec::new(), Vec::new(), DVector::zeros(0)),
             dynamics_buffer: Vec::new(),
+            kept: vec![None; n],
+            eliminations: [0; 2],
             steps: 0,
             retried: 0,
             overlap_retries: 0,
@@ -274,7 +283,9 @@ impl Scene {
 
     /// What set a sub-step's split into `k` steps: the fastest-turning fibre and its role, and how
     /// many fibres turn fast enough to need half, a quarter or a tenth of the split on their own,
-    /// and the split the fibres that are not carded would need (`RUST_LOG=shared::sim::scene=trace`; docs/notes/2026-12-24-what-sets-the-step.md).
+    /// the split the fibres that are not carded would need, and the steps the turning fibres
+    /// would take each at its own split or at its island's (`RUST_LOG=shared::sim::scene=trace`;
+    /// docs/notes/2026-12-24-what-sets-the-step.md).
     fn trace_split(&self, k: u32) {
         let p = &self.params;
         let spins: Vec<f64> = self.fibres.iter().map(|f| f.iter().map(|s| s.w.norm()).fold(0.0, f64::max)).collect();
@@ -289,6 +300,26 @@ impl Scene {
         }
         let in_contact = spins.iter().zip(&touching).filter(|(_, &t)| t);
         let in_contact = (in_contact.map(|(&w, _)| w).fold(0.0, f64::max) * p.h / p.max_rotation).ceil();
+        // A bound on what a split per fibre could save: the steps each turning fibre needs by
+        // itself, summed, against every turning fibre taking all k.
+        let turning: Vec<f64> =
+            spins.iter().filter(|&&w| w > 0.0).map(|&w| (w * p.h / p.max_rotation).ceil()).collect();
+        let (turning, own_steps) = (turning.len(), turning.iter().map(|&k| k.max(1.0)).sum::<f64>());
+        // The same with one split per island of fibres linked by pairs within the margin.
+        let mut uf = crate::evaluate::UnionFind::new(spins.len());
+        for l in &self.pairs {
+            let (a, b) = (l.key[0], l.key[2]);
+            if !self.roles[a].kinematic() && !self.roles[b].kinematic() {
+                uf.union(a, b);
+            }
+        }
+        let mut island_k = vec![0.0_f64; spins.len()];
+        for (f, &w) in spins.iter().enumerate() {
+            let r = uf.find(f);
+            island_k[r] = island_k[r].max((w * p.h / p.max_rotation).ceil());
+        }
+        let island_steps: f64 =
+            (0..spins.len()).filter(|&f| spins[f] > 0.0).map(|f| island_k[uf.find(f)].max(1.0)).sum();
         tracing::trace!(
             step = self.steps,
             k,
@@ -299,6 +330,9 @@ impl Scene {
             over_tenth = needing(0.1),
             without_carded,
             in_contact,
+            turning,
+            own_steps,
+            island_steps,
             "split"
         );
     }

@@ -10,7 +10,9 @@ use super::{lap, Scene};
 use crate::lcp::policy::solve_operator;
 use crate::lcp::SolveReport;
 use crate::sim::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms, Impulse};
-use crate::sim::chain::{chain_dynamics_into, segment_velocities, velocity_vector, ChainDynamics};
+use crate::sim::chain::{
+    chain_dynamics_into, chain_dynamics_keeping, segment_velocities, velocity_vector, ChainDynamics, ChainFactors,
+};
 use crate::sim::contact_pgs::ContactOperator;
 use crate::sim::islands::{cone_excess, island_is_static, islands};
 use crate::sim::projection::{ContactKey, Looked};
@@ -34,6 +36,15 @@ fn per_fibre(vs: &mut Vec<DVector<f64>>, dynamics: &[ChainDynamics], copy: bool)
     for (v, d) in vs.iter_mut().zip(dynamics) {
         refill(v, d.v_free.len(), copy.then_some(&d.v_free));
     }
+}
+
+/// A fibre's elimination kept for reuse, with the axes it was made at and its anchor's segment
+/// and place along it.
+#[derive(Clone, Debug)]
+pub(super) struct Kept {
+    factors: ChainFactors,
+    axes: [Vector3<f64>; 3],
+    anchor: Option<(usize, f64)>,
 }
 
 impl Scene {
@@ -71,22 +82,51 @@ impl Scene {
         out
     }
 
-    fn chain_into(&self, f: usize, out: &mut ChainDynamics) {
+    /// Fibre `f`'s eliminated dynamics for this step into `out`: made anew, or, with
+    /// `fidelity.elimination_reuse_rad` on, through the elimination kept from an earlier step
+    /// while no segment has turned more than that since and the anchor is the same.
+    fn chain_into(&mut self, f: usize, out: &mut ChainDynamics) {
         let anchor = self.anchor(f, self.time + self.h);
+        let (h, reuse) = (self.h, self.params.elimination_reuse);
         let p = &self.params;
-        chain_dynamics_into(
-            out,
-            &self.fibres[f],
-            &p.inertia,
-            anchor.as_ref(),
-            self.h,
-            p.baumgarte,
-            p.anchor_compliance,
-        );
+        let segs = &self.fibres[f];
+        if reuse > 0.0 && segs.len() == 3 {
+            let place = anchor.map(|a| (a.segment, a.along));
+            if let Some(k) = &self.kept[f] {
+                let cos = reuse.cos();
+                if k.anchor == place && segs.iter().zip(&k.axes).all(|(s, a)| s.axis.dot(a) >= cos) {
+                    k.factors.reuse_into(out, segs, &p.inertia, anchor.as_ref(), h, p.baumgarte);
+                    self.eliminations[1] += 1;
+                    return;
+                }
+            }
+            let mut keep = None;
+            chain_dynamics_keeping(
+                out,
+                &mut keep,
+                segs,
+                &p.inertia,
+                anchor.as_ref(),
+                h,
+                p.baumgarte,
+                p.anchor_compliance,
+            );
+            let axes = [segs[0].axis, segs[1].axis, segs[2].axis];
+            self.kept[f] = keep.map(|factors| Kept { factors, axes, anchor: place });
+        } else {
+            chain_dynamics_into(out, segs, &p.inertia, anchor.as_ref(), h, p.baumgarte, p.anchor_compliance);
+        }
+        self.eliminations[0] += 1;
     }
 
     /// Computes the full dynamics of every dynamic fibre of the contacts `set` that lacks it.
-    fn ensure_dynamics(&self, dynamics: &mut [ChainDynamics], cands: &[ContactRows], set: &[usize], dynamic: &[bool]) {
+    fn ensure_dynamics(
+        &mut self,
+        dynamics: &mut [ChainDynamics],
+        cands: &[ContactRows],
+        set: &[usize],
+        dynamic: &[bool],
+    ) {
         for &c in set {
             for &f in &cands[c].fibre {
                 if dynamic[f] && dynamics[f].a.nrows() == 0 {

@@ -19,6 +19,11 @@ use nalgebra::{
 };
 use smallvec::SmallVec;
 
+mod reuse;
+
+use reuse::AnchorFactors;
+pub use reuse::ChainFactors;
+
 /// The state of one rigid segment.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SegmentState {
@@ -248,7 +253,7 @@ pub fn chain_dynamics(
     let compliance = anchor_compliance / m.mass;
     if segs.len() == 3 {
         let mut out = ChainDynamics::given(DVector::zeros(0));
-        eliminate_three(&mut out, segs, m, anchor, h, baumgarte, compliance);
+        eliminate_three(&mut out, segs, m, anchor, h, baumgarte, compliance, None);
         return out;
     }
     let minv = inverse_mass(segs, m);
@@ -274,7 +279,28 @@ pub fn chain_dynamics_into(
     anchor_compliance: f64,
 ) {
     if segs.len() == 3 {
-        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass);
+        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass, None);
+    } else {
+        *out = chain_dynamics(segs, m, anchor, h, baumgarte, anchor_compliance);
+    }
+}
+
+/// [`chain_dynamics_into`] for a three-segment chain, keeping the elimination in `keep` for the
+/// steps that reuse it ([`ChainFactors::reuse_into`]); other chains keep nothing.
+#[allow(clippy::too_many_arguments)]
+pub fn chain_dynamics_keeping(
+    out: &mut ChainDynamics,
+    keep: &mut Option<ChainFactors>,
+    segs: &[SegmentState],
+    m: &SegmentInertia,
+    anchor: Option<&Anchor>,
+    h: f64,
+    baumgarte: f64,
+    anchor_compliance: f64,
+) {
+    *keep = None;
+    if segs.len() == 3 {
+        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass, Some(keep));
     } else {
         *out = chain_dynamics(segs, m, anchor, h, baumgarte, anchor_compliance);
     }
@@ -434,6 +460,7 @@ fn times_sparse<const R: usize, const K: usize, const C: usize>(
 /// [`chain_dynamics`]'s two eliminations for the default fibre of three segments, in fixed-size
 /// matrices (18 velocities, 6 joint rows, 3 anchor rows): the same formulas without a heap
 /// allocation or a general matrix product per step, stored into `out`.
+#[allow(clippy::too_many_arguments)]
 fn eliminate_three(
     out: &mut ChainDynamics,
     segs: &[SegmentState],
@@ -442,6 +469,7 @@ fn eliminate_three(
     h: f64,
     baumgarte: f64,
     compliance: f64,
+    keep: Option<&mut Option<ChainFactors>>,
 ) {
     let minv: M18 = inverse_mass_in(segs, m, Const::<18>);
     let nu: SVector<f64, 18> = velocity_vector_in(segs, Const::<18>);
@@ -455,6 +483,7 @@ fn eliminate_three(
     // the same order), which skips gm's zeros.
     let mut a = minv - times_sparse(&chol.solve(&gm).transpose(), &gm).transpose();
     let mut v_bias = None;
+    let mut anchor_factors = None;
     if let Some(correction) = correction {
         let ga = g.fixed_rows::<3>(6).into_owned();
         let ba = b.fixed_rows::<3>(6).into_owned();
@@ -464,9 +493,13 @@ fn eliminate_three(
             v_free += ag * ca.solve(&(ba - ga * v_free));
             v_bias = Some(ag * ca.solve(&correction));
             a -= ag * ca.solve(&ag.transpose());
+            anchor_factors = Some(AnchorFactors { ga, ag, sa: ca });
         }
     }
     out.store(&a, &v_free, v_bias.as_ref());
+    if let Some(keep) = keep {
+        *keep = Some(ChainFactors { gj, gm, sj: chol, anchor: anchor_factors, a });
+    }
 }
 
 #[cfg(test)]
@@ -574,6 +607,39 @@ mod tests {
                 assert_eq!(got.v_free, want.v_free, "trial {trial}: v_free");
                 assert_eq!(got.v_bias, want.v_bias, "trial {trial}: bias");
             }
+        }
+    }
+
+    /// A kept elimination depends on the axes alone: reused with other velocities, another step
+    /// length and a moved anchor target, it gives what a new elimination gives, bit for bit.
+    #[test]
+    fn a_kept_elimination_reused_on_the_same_axes_is_a_new_one() {
+        let mut segs = chain();
+        let an = |target: Vector3<f64>| Anchor {
+            segment: 1,
+            along: 0.2,
+            target,
+            velocity: Vector3::new(2.0, 0.0, 0.0),
+            max_correction: 5.0,
+        };
+        for with_anchor in [false, true] {
+            let a0 = an(segs[1].centre);
+            let mut keep = None;
+            let mut first = ChainDynamics::given(DVector::zeros(0));
+            chain_dynamics_keeping(&mut first, &mut keep, &segs, &M, with_anchor.then_some(&a0), 0.01, 0.2, 0.01);
+            let keep = keep.expect("a three-segment chain keeps its elimination");
+            assert_eq!(keep.anchored(), with_anchor);
+            segs[0].v = Vector3::new(0.4, -1.0, 0.2);
+            segs[2].w = Vector3::new(0.0, 0.0, 3.0) - segs[2].axis * segs[2].axis.z * 3.0;
+            segs[1].centre += Vector3::new(1e-3, 0.0, -2e-3);
+            let a1 = an(segs[1].centre + Vector3::new(0.0, 0.01, 0.0));
+            let anchor = with_anchor.then_some(&a1);
+            let fresh = chain_dynamics(&segs, &M, anchor, 0.004, 0.2, 0.01);
+            let mut reused = ChainDynamics::given(DVector::zeros(0));
+            keep.reuse_into(&mut reused, &segs, &M, anchor, 0.004, 0.2);
+            assert_eq!(reused.a, fresh.a);
+            assert_eq!(reused.v_free, fresh.v_free);
+            assert_eq!(reused.v_bias, fresh.v_bias);
         }
     }
 
