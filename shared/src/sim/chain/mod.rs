@@ -268,7 +268,10 @@ pub fn chain_dynamics(
 }
 
 /// [`chain_dynamics`] into `out`, whose buffers a three-segment chain reuses (the scene keeps
-/// one per fibre across sub-steps, so the elimination allocates nothing).
+/// one per fibre across sub-steps, so the elimination allocates nothing). With `keep`, a
+/// three-segment chain's elimination is kept there for the steps that reuse it
+/// ([`ChainFactors::reuse_into`]); other chains keep nothing.
+#[allow(clippy::too_many_arguments)]
 pub fn chain_dynamics_into(
     out: &mut ChainDynamics,
     segs: &[SegmentState],
@@ -277,30 +280,13 @@ pub fn chain_dynamics_into(
     h: f64,
     baumgarte: f64,
     anchor_compliance: f64,
+    mut keep: Option<&mut Option<ChainFactors>>,
 ) {
-    if segs.len() == 3 {
-        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass, None);
-    } else {
-        *out = chain_dynamics(segs, m, anchor, h, baumgarte, anchor_compliance);
+    if let Some(k) = keep.as_deref_mut() {
+        *k = None;
     }
-}
-
-/// [`chain_dynamics_into`] for a three-segment chain, keeping the elimination in `keep` for the
-/// steps that reuse it ([`ChainFactors::reuse_into`]); other chains keep nothing.
-#[allow(clippy::too_many_arguments)]
-pub fn chain_dynamics_keeping(
-    out: &mut ChainDynamics,
-    keep: &mut Option<ChainFactors>,
-    segs: &[SegmentState],
-    m: &SegmentInertia,
-    anchor: Option<&Anchor>,
-    h: f64,
-    baumgarte: f64,
-    anchor_compliance: f64,
-) {
-    *keep = None;
     if segs.len() == 3 {
-        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass, Some(keep));
+        eliminate_three(out, segs, m, anchor, h, baumgarte, anchor_compliance / m.mass, keep);
     } else {
         *out = chain_dynamics(segs, m, anchor, h, baumgarte, anchor_compliance);
     }
@@ -626,7 +612,7 @@ mod tests {
             let a0 = an(segs[1].centre);
             let mut keep = None;
             let mut first = ChainDynamics::given(DVector::zeros(0));
-            chain_dynamics_keeping(&mut first, &mut keep, &segs, &M, with_anchor.then_some(&a0), 0.01, 0.2, 0.01);
+            chain_dynamics_into(&mut first, &segs, &M, with_anchor.then_some(&a0), 0.01, 0.2, 0.01, Some(&mut keep));
             let keep = keep.expect("a three-segment chain keeps its elimination");
             assert_eq!(keep.anchored(), with_anchor);
             segs[0].v = Vector3::new(0.4, -1.0, 0.2);

@@ -10,9 +10,7 @@ use super::{lap, Scene};
 use crate::lcp::policy::solve_operator;
 use crate::lcp::SolveReport;
 use crate::sim::assemble::{accumulate, assemble, normal_offset, ContactRows, FibreTerms, Impulse};
-use crate::sim::chain::{
-    chain_dynamics_into, chain_dynamics_keeping, segment_velocities, velocity_vector, ChainDynamics, ChainFactors,
-};
+use crate::sim::chain::{chain_dynamics_into, segment_velocities, velocity_vector, ChainDynamics, ChainFactors};
 use crate::sim::contact_pgs::ContactOperator;
 use crate::sim::islands::{cone_excess, island_is_static, islands};
 use crate::sim::projection::{ContactKey, Looked};
@@ -90,31 +88,22 @@ impl Scene {
         let (h, reuse) = (self.h, self.params.elimination_reuse);
         let p = &self.params;
         let segs = &self.fibres[f];
-        if reuse > 0.0 && segs.len() == 3 {
-            let place = anchor.map(|a| (a.segment, a.along));
-            if let Some(k) = &self.kept[f] {
-                let cos = reuse.cos();
-                if k.anchor == place && segs.iter().zip(&k.axes).all(|(s, a)| s.axis.dot(a) >= cos) {
-                    k.factors.reuse_into(out, segs, &p.inertia, anchor.as_ref(), h, p.baumgarte);
-                    self.eliminations[1] += 1;
-                    return;
-                }
+        let place = anchor.map(|a| (a.segment, a.along));
+        let reusing = reuse > 0.0 && segs.len() == 3;
+        if let Some(k) = self.kept[f].as_ref().filter(|_| reusing) {
+            let cos = reuse.cos();
+            if k.anchor == place && segs.iter().zip(&k.axes).all(|(s, a)| s.axis.dot(a) >= cos) {
+                k.factors.reuse_into(out, segs, &p.inertia, anchor.as_ref(), h, p.baumgarte);
+                self.eliminations[1] += 1;
+                return;
             }
-            let mut keep = None;
-            chain_dynamics_keeping(
-                out,
-                &mut keep,
-                segs,
-                &p.inertia,
-                anchor.as_ref(),
-                h,
-                p.baumgarte,
-                p.anchor_compliance,
-            );
+        }
+        let mut keep = None;
+        let keeping = reusing.then_some(&mut keep);
+        chain_dynamics_into(out, segs, &p.inertia, anchor.as_ref(), h, p.baumgarte, p.anchor_compliance, keeping);
+        if reusing {
             let axes = [segs[0].axis, segs[1].axis, segs[2].axis];
             self.kept[f] = keep.map(|factors| Kept { factors, axes, anchor: place });
-        } else {
-            chain_dynamics_into(out, segs, &p.inertia, anchor.as_ref(), h, p.baumgarte, p.anchor_compliance);
         }
         self.eliminations[0] += 1;
     }
