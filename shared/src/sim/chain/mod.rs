@@ -461,30 +461,25 @@ fn eliminate_three(
     let nu: SVector<f64, 18> = velocity_vector_in(segs, Const::<18>);
     let (g, b, correction) = rows(segs, m, anchor, h, baumgarte, Const::<9>, Const::<18>);
     let gj = g.fixed_rows::<6>(0).into_owned();
-    let bj = b.fixed_rows::<6>(0).into_owned();
     let gm = times_sparse(&gj, &minv);
     let Some(chol) = (times_sparse(&gm, &gj.transpose())).cholesky() else { return out.store(&minv, &nu, None) };
-    let mut v_free = nu + gm.transpose() * chol.solve(&(bj - gj * nu));
     // M⁻¹Gᵀ S⁻¹ G M⁻¹ = gmᵀ Y, entry by entry the transpose of Yᵀ gm (the same products summed in
     // the same order), which skips gm's zeros.
     let mut a = minv - times_sparse(&chol.solve(&gm).transpose(), &gm).transpose();
-    let mut v_bias = None;
     let mut anchor_factors = None;
-    if let Some(correction) = correction {
+    if correction.is_some() {
         let ga = g.fixed_rows::<3>(6).into_owned();
-        let ba = b.fixed_rows::<3>(6).into_owned();
         let ag = times_sparse(&a, &ga.transpose());
         let sa = ga * ag + Matrix3::identity() * compliance;
         if let Some(ca) = sa.cholesky() {
-            v_free += ag * ca.solve(&(ba - ga * v_free));
-            v_bias = Some(ag * ca.solve(&correction));
             a -= ag * ca.solve(&ag.transpose());
             anchor_factors = Some(AnchorFactors { ga, ag, sa: ca });
         }
     }
-    out.store(&a, &v_free, v_bias.as_ref());
+    let factors = ChainFactors { gj, gm, sj: chol, anchor: anchor_factors, a };
+    factors.free_velocity_into(out, &nu, &b, correction);
     if let Some(keep) = keep {
-        *keep = Some(ChainFactors { gj, gm, sj: chol, anchor: anchor_factors, a });
+        *keep = Some(factors);
     }
 }
 

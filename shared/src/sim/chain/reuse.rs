@@ -2,7 +2,7 @@
 //! rows and factors depend only on the segments' axes and the anchor's place, so while a fibre
 //! has hardly turned, its free velocity can be taken through them instead of a new elimination.
 
-use nalgebra::{Const, SMatrix, SVector};
+use nalgebra::{Const, SMatrix, SVector, Vector3};
 
 use super::{rows, velocity_vector_in, Anchor, ChainDynamics, SegmentInertia, SegmentState, M18};
 
@@ -48,6 +48,19 @@ impl ChainFactors {
         let nu: SVector<f64, 18> = velocity_vector_in(segs, Const::<18>);
         let anchor = anchor.filter(|_| self.anchor.is_some());
         let (_, b, correction) = rows(segs, m, anchor, h, baumgarte, Const::<9>, Const::<18>);
+        self.free_velocity_into(out, &nu, &b, correction);
+    }
+
+    /// The free velocity (and the anchor's bias) of velocities `nu` for the right-hand sides `b`
+    /// (joint rows, then the anchor's) and the anchor's `correction`, through these factors,
+    /// stored into `out` with A: the elimination's last stage, made anew or reused.
+    pub(super) fn free_velocity_into(
+        &self,
+        out: &mut ChainDynamics,
+        nu: &SVector<f64, 18>,
+        b: &SVector<f64, 9>,
+        correction: Option<Vector3<f64>>,
+    ) {
         let bj = b.fixed_rows::<6>(0).into_owned();
         let mut v_free = nu + self.gm.transpose() * self.sj.solve(&(bj - self.gj * nu));
         let mut v_bias = None;
