@@ -289,22 +289,25 @@ impl Scene {
     fn trace_split(&self, k: u32) {
         let p = &self.params;
         let spins: Vec<f64> = self.fibres.iter().map(|f| f.iter().map(|s| s.w.norm()).fold(0.0, f64::max)).collect();
+        // The split a spin needs by itself (the same rule as `step`'s).
+        let split = |w: f64| (w * p.h / p.max_rotation).ceil();
         let fastest = (0..spins.len()).max_by(|&a, &b| spins[a].total_cmp(&spins[b]));
         let needing = |share: f64| spins.iter().filter(|&&w| w * p.h / p.max_rotation > share * f64::from(k)).count();
-        let others = spins.iter().zip(&self.roles).filter(|(_, r)| !matches!(r, Role::Carded(_)));
-        let without_carded = (others.map(|(&w, _)| w).fold(0.0, f64::max) * p.h / p.max_rotation).ceil();
+        let fastest_of = |keep: &dyn Fn(usize) -> bool| {
+            split((0..spins.len()).filter(|&f| keep(f)).map(|f| spins[f]).fold(0.0, f64::max))
+        };
+        let without_carded = fastest_of(&|f| !matches!(self.roles[f], Role::Carded(_)));
         let mut touching = vec![false; spins.len()];
         for l in self.pairs.iter().filter(|l| l.gap <= 0.5 * p.radius) {
             touching[l.key[0]] = true;
             touching[l.key[2]] = true;
         }
-        let in_contact = spins.iter().zip(&touching).filter(|(_, &t)| t);
-        let in_contact = (in_contact.map(|(&w, _)| w).fold(0.0, f64::max) * p.h / p.max_rotation).ceil();
+        let in_contact = fastest_of(&|f| touching[f]);
         // A bound on what a split per fibre could save: the steps each turning fibre needs by
         // itself, summed, against every turning fibre taking all k.
-        let turning: Vec<f64> =
-            spins.iter().filter(|&&w| w > 0.0).map(|&w| (w * p.h / p.max_rotation).ceil()).collect();
-        let (turning, own_steps) = (turning.len(), turning.iter().map(|&k| k.max(1.0)).sum::<f64>());
+        let turning_fibres = || (0..spins.len()).filter(|&f| spins[f] > 0.0);
+        let (turning, own_steps) =
+            (turning_fibres().count(), turning_fibres().map(|f| split(spins[f]).max(1.0)).sum::<f64>());
         // The same with one split per island of fibres linked by pairs within the margin.
         let mut uf = crate::evaluate::UnionFind::new(spins.len());
         for l in &self.pairs {
@@ -316,10 +319,9 @@ impl Scene {
         let mut island_k = vec![0.0_f64; spins.len()];
         for (f, &w) in spins.iter().enumerate() {
             let r = uf.find(f);
-            island_k[r] = island_k[r].max((w * p.h / p.max_rotation).ceil());
+            island_k[r] = island_k[r].max(split(w));
         }
-        let island_steps: f64 =
-            (0..spins.len()).filter(|&f| spins[f] > 0.0).map(|f| island_k[uf.find(f)].max(1.0)).sum();
+        let island_steps: f64 = turning_fibres().map(|f| island_k[uf.find(f)].max(1.0)).sum();
         tracing::trace!(
             step = self.steps,
             k,
