@@ -241,3 +241,54 @@ fn trends_fail_loudly_without_carding_and_keep_every_case() {
         assert!(err.contains("--layer-step") && err.contains(says), "--layer-step {bad}: {err}");
     }
 }
+
+/// `--dump-lcp` writes the case's LCPs as Matrix Market + q with a metadata line each, changes
+/// nothing of the case's result, refuses to overwrite a folder that holds the case already, and
+/// what it wrote solves again with `lcp solve` and benchmarks with `lcp bench --scenes`.
+#[test]
+fn a_case_writes_its_lcps_which_solve_again() {
+    let dir: TempDir = temp_dir("dump-lcp");
+    let dump = dir.join("lcps");
+    let d = dump.to_str().unwrap();
+    let point = ["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "50"];
+    let mut args = point.to_vec();
+    args.extend(["--dump-lcp", d, "--dump-min-n", "600", "--dump-limit", "3"]);
+    let with = case(&args);
+    let without = case(&point);
+    for key in ["w_percent", "solver", "invariants", "substeps", "retried_steps", "fibres_carded", "eliminations"] {
+        assert_eq!(with[key], without[key], "{key}");
+    }
+    let index = std::fs::read_to_string(dump.join("index.jsonl")).unwrap();
+    let lines: Vec<Value> = index.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 3, "{index}");
+    for meta in &lines {
+        assert_eq!(meta["case"], "700/8/0/50");
+        assert!(meta["n"].as_u64().unwrap() >= 600 && meta["mu"].as_f64() == Some(0.25), "{meta}");
+        let name = meta["name"].as_str().unwrap();
+        let (m, q) = (dump.join(format!("{name}.mtx")), dump.join(format!("{name}.q")));
+        let out =
+            tuftsweep(&["lcp", "solve", m.to_str().unwrap(), "--q", q.to_str().unwrap(), "--tol", "1e-8", "--json"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let r: Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!((r["n"].clone(), r["status"].as_str()), (meta["n"].clone(), Some("converged")), "{r}");
+        assert!(r["error"].as_f64().unwrap() <= 1e-8);
+    }
+    // The folder holds this case now: a second dump is refused, and nothing is overwritten.
+    let before = std::fs::read(dump.join("index.jsonl")).unwrap();
+    let mut again = vec!["case"];
+    again.extend(&args);
+    let out = tuftsweep(&again);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--dump-lcp"), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(std::fs::read(dump.join("index.jsonl")).unwrap(), before);
+    // The recorded problems as a benchmark set, with a performance profile.
+    let svg = dir.join("profile.svg");
+    let out = tuftsweep(&["lcp", "bench", "--scenes", d, "--profile", svg.to_str().unwrap(), "--time-limit", "20"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("3 recorded problems") && text.contains("| auto | 3 | 3 |"), "{text}");
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+    assert!(std::fs::read_to_string(svg.with_extension("profile.csv"))
+        .unwrap()
+        .starts_with("variant,tau,solved_share"));
+}

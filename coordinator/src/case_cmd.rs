@@ -7,7 +7,8 @@ use std::time::Duration;
 
 use shared::budget::Budget;
 use shared::config::{CaseConfig, Point};
-use shared::sim::{run_case_within, CaseResult};
+use shared::sim::dump::LcpDump;
+use shared::sim::{run_case_dumping, run_case_within, CaseResult};
 
 use crate::input::{bad, config_name, load_config, make_tuft_within, output_file};
 
@@ -30,6 +31,19 @@ pub struct CaseArgs {
     pub snapshot: Option<PathBuf>,
     /// `--time-limit`, seconds.
     pub time_limit: Option<f64>,
+    /// `--dump-lcp` and its options.
+    pub dump: Option<DumpArgs>,
+}
+
+/// `--dump-lcp DIR`, `--dump-min-n`, `--dump-limit`.
+#[derive(Debug)]
+pub struct DumpArgs {
+    /// The folder.
+    pub dir: PathBuf,
+    /// Every LCP of at least this many unknowns too.
+    pub min_n: Option<usize>,
+    /// LCPs at most.
+    pub limit: usize,
 }
 
 /// A validated `tuftsweep case` request.
@@ -49,12 +63,14 @@ pub struct Plan {
     pub time_limit: Option<Duration>,
     /// Where the configuration came from, for messages.
     pub source: String,
+    /// Where the case's LCPs go.
+    pub dump: Option<LcpDump>,
 }
 
 /// The configuration from `--config` (or the default) with `--speed` and `--gauge` applied,
 /// validated, and the tuft and layer checked against it.
 pub fn plan(a: CaseArgs) -> anyhow::Result<Plan> {
-    let CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit } = a;
+    let CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit, dump } = a;
     let base = load_config(config.as_deref())?;
     let source = config_name(config.as_deref());
     let here = base.point();
@@ -70,14 +86,39 @@ pub fn plan(a: CaseArgs) -> anyhow::Result<Plan> {
         output_file(path, "--snapshot")?;
     }
     let time_limit = time_limit.map(Duration::from_secs_f64);
-    Ok(Plan { config: cfg, tuft, layer, json, snapshot, time_limit, source })
+    let case = format!("{}/{}/{tuft}/{layer}", at.speed_rpm, at.gauge_thou);
+    let dump = dump.map(|d| dump_plan(&d, &case)).transpose()?;
+    Ok(Plan { config: cfg, tuft, layer, json, snapshot, time_limit, source, dump })
+}
+
+/// The dump of `--dump-lcp`: its folder made, and refused if it already holds this case's LCPs
+/// (nothing written before is overwritten).
+fn dump_plan(d: &DumpArgs, case: &str) -> anyhow::Result<LcpDump> {
+    let fail = |why: String| bad(format!("--dump-lcp {}: {why}", d.dir.display()));
+    if d.dir.is_file() {
+        return Err(fail("expected a folder, found a file".to_owned()));
+    }
+    let stem = format!("{}-s", case.replace('/', "-"));
+    if let Ok(entries) = std::fs::read_dir(&d.dir) {
+        if entries.flatten().any(|e| e.file_name().to_string_lossy().starts_with(&stem)) {
+            return Err(fail(format!("already holds LCPs of case {case}: choose another folder or remove them")));
+        }
+    }
+    if d.limit == 0 {
+        return Err(bad("--dump-limit: expected at least 1, found 0".to_owned()));
+    }
+    LcpDump::new(&d.dir, case, d.min_n, d.limit).map_err(|e| fail(format!("cannot make the folder: {e}")))
 }
 
 /// Runs the plan.
 pub fn run(plan: &Plan) -> anyhow::Result<()> {
     let budget = Budget::starting_now(plan.time_limit);
     let tuft = make_tuft_within(&plan.config, plan.tuft, &plan.source, budget)?;
-    let result = run_case_within(&plan.config, &tuft, plan.layer, plan.snapshot.is_some(), budget)?;
+    let frames = plan.snapshot.is_some();
+    let result = match &plan.dump {
+        Some(d) => run_case_dumping(&plan.config, &tuft, plan.layer, frames, budget, d.clone())?,
+        None => run_case_within(&plan.config, &tuft, plan.layer, frames, budget)?,
+    };
     if let Some(path) = &plan.snapshot {
         crate::snapshot::write_case(path, &result, &plan.config, plan.tuft, plan.layer)?;
     }
@@ -96,6 +137,13 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         print_text(&mut out, &result)?;
         let what = result.invariants.describe(broken);
         writeln!(out, "broken           {}", if what.is_empty() { "none" } else { &what })?;
+    }
+    if let Some(d) = &plan.dump {
+        let s = d.state();
+        eprintln!("wrote {} LCPs to {} (index.jsonl), {} more not written", s.written, d.dir().display(), s.skipped);
+        if let Some(e) = s.error {
+            anyhow::bail!("writing the LCPs failed: {e}");
+        }
     }
     if result.invariants.non_finite {
         anyhow::bail!("the case produced non-finite values (see the invariants above)");

@@ -190,6 +190,17 @@ enum Command {
         /// included.
         #[arg(long, value_parser = input::time_limit_s)]
         time_limit: Option<f64>,
+        /// Write the case's LCPs that fell back from PGS into this folder, each as Matrix Market
+        /// (NAME.mtx) and q (NAME.q), with a line of metadata in index.jsonl; solve one again with
+        /// `tuftsweep lcp solve NAME.mtx --q NAME.q`.
+        #[arg(long)]
+        dump_lcp: Option<PathBuf>,
+        /// With --dump-lcp: also write every LCP of at least this many unknowns.
+        #[arg(long, requires = "dump_lcp")]
+        dump_min_n: Option<usize>,
+        /// With --dump-lcp: write at most this many LCPs.
+        #[arg(long, requires = "dump_lcp", default_value_t = 1000)]
+        dump_limit: usize,
     },
 }
 
@@ -254,7 +265,8 @@ enum LcpCommand {
         #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
         method: MethodArg,
     },
-    /// Benchmark auto, FB Newton, PGS and Lemke on seeded synthetic friction LCPs.
+    /// Benchmark auto, FB Newton, PGS and Lemke on seeded synthetic friction LCPs, or with
+    /// --scenes on LCPs recorded from cases (`tuftsweep case --dump-lcp`).
     Bench {
         /// Number of problems.
         #[arg(long, default_value_t = 200, value_parser = input::lcp_count)]
@@ -271,12 +283,26 @@ enum LcpCommand {
         /// Per method and problem, give up after this many seconds.
         #[arg(long, default_value_t = 10.0, value_parser = input::lcp_time_limit_s)]
         time_limit: f64,
-        /// Lemke is skipped above this size (its pivots cost O(n²) each).
+        /// Lemke is skipped above this size (its pivots cost O(n²) each); not with --scenes.
         #[arg(long, default_value_t = 1500, value_parser = input::lemke_max_n)]
         lemke_max_n: usize,
         /// Write per-problem rows to this CSV file.
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// The largest friction coefficient of the synthetic set (μ uniform in [0.1, this]).
+        #[arg(long, default_value_t = 1.0)]
+        mu_max: f64,
+        /// Write the performance profile (cold solves to 1e-8, or the scenes' at --tol) to this
+        /// SVG file, its table beside it (NAME.profile.csv).
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// Benchmark the recorded problems of this folder (NAME.mtx with NAME.q) instead of the
+        /// synthetic set.
+        #[arg(long)]
+        scenes: Option<PathBuf>,
+        /// With --scenes: the tolerance.
+        #[arg(long, default_value_t = 1e-8, requires = "scenes")]
+        tol: f64,
     },
 }
 
@@ -291,6 +317,8 @@ pub enum MethodArg {
     Lemke,
     /// Projected Gauss–Seidel alone.
     Pgs,
+    /// Lemke on a sparse LU of the basis alone.
+    SparseLemke,
 }
 
 impl From<MethodArg> for Method {
@@ -300,6 +328,7 @@ impl From<MethodArg> for Method {
             MethodArg::FbNewton => Method::FbNewton,
             MethodArg::Lemke => Method::Lemke,
             MethodArg::Pgs => Method::Pgs,
+            MethodArg::SparseLemke => Method::SparseLemke,
         }
     }
 }
@@ -357,8 +386,22 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Compare { a, against, within } => {
             crate::compare_cmd::run(&crate::compare_cmd::Plan { a, b: against, within })
         }
-        Command::Case { speed, gauge, tuft, layer, config, json, snapshot, time_limit } => {
-            let args = crate::case_cmd::CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit };
+        Command::Case {
+            speed,
+            gauge,
+            tuft,
+            layer,
+            config,
+            json,
+            snapshot,
+            time_limit,
+            dump_lcp,
+            dump_min_n,
+            dump_limit,
+        } => {
+            let dump = dump_lcp.map(|dir| crate::case_cmd::DumpArgs { dir, min_n: dump_min_n, limit: dump_limit });
+            let args =
+                crate::case_cmd::CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit, dump };
             let plan = crate::case_cmd::plan(args)?;
             crate::case_cmd::run(&plan)
         }
@@ -370,8 +413,34 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 crate::lcp_cmd::solve(&problem, q.as_deref(), method.into(), tol, json, time_limit)
             }
             LcpCommand::Check { dir, tol, method } => crate::lcp_cmd::check(&dir, tol, method.into()),
-            LcpCommand::Bench { count, min_n, max_n, seed, time_limit, lemke_max_n, csv } => {
-                let plan = crate::lcp_cmd::bench::Plan { count, min_n, max_n, seed, time_limit, lemke_max_n, csv };
+            LcpCommand::Bench {
+                count,
+                min_n,
+                max_n,
+                seed,
+                time_limit,
+                lemke_max_n,
+                csv,
+                mu_max,
+                profile,
+                scenes,
+                tol,
+            } => {
+                if let Some(dir) = scenes {
+                    let plan = crate::lcp_cmd::scenes::Plan { dir, tol, time_limit, csv, profile };
+                    return crate::lcp_cmd::scenes::run(&plan);
+                }
+                let plan = crate::lcp_cmd::bench::Plan {
+                    count,
+                    min_n,
+                    max_n,
+                    seed,
+                    time_limit,
+                    lemke_max_n,
+                    csv,
+                    mu_max,
+                    profile,
+                };
                 crate::lcp_cmd::bench::run(&plan)
             }
         },

@@ -31,6 +31,10 @@ pub struct Plan {
     pub lemke_max_n: usize,
     /// Per-problem CSV.
     pub csv: Option<PathBuf>,
+    /// The largest friction coefficient of the set (μ uniform in [0.1, this]).
+    pub mu_max: f64,
+    /// The performance profile of the cold solves to 1e-8, as SVG (its table beside it, NAME.profile.csv).
+    pub profile: Option<PathBuf>,
 }
 
 /// A solver configuration under test.
@@ -41,14 +45,18 @@ struct Variant {
     warmup: Option<Warmup>,
     /// Run in the warm scenario too.
     warm: bool,
+    /// `auto` with the sparse pivoting step off: the policy as it was before it.
+    dense_only: bool,
 }
 
-const VARIANTS: [Variant; 5] = [
-    Variant { name: "auto", method: Method::Auto, warmup: None, warm: true },
-    Variant { name: "newton-first", method: Method::Auto, warmup: Some(Warmup::Off), warm: true },
-    Variant { name: "fb-newton", method: Method::FbNewton, warmup: None, warm: true },
-    Variant { name: "pgs", method: Method::Pgs, warmup: None, warm: true },
-    Variant { name: "lemke", method: Method::Lemke, warmup: None, warm: false },
+const VARIANTS: [Variant; 7] = [
+    Variant { name: "auto", method: Method::Auto, warmup: None, warm: true, dense_only: false },
+    Variant { name: "auto-dense-lemke", method: Method::Auto, warmup: None, warm: false, dense_only: true },
+    Variant { name: "newton-first", method: Method::Auto, warmup: Some(Warmup::Off), warm: true, dense_only: false },
+    Variant { name: "fb-newton", method: Method::FbNewton, warmup: None, warm: true, dense_only: false },
+    Variant { name: "pgs", method: Method::Pgs, warmup: None, warm: true, dense_only: false },
+    Variant { name: "lemke", method: Method::Lemke, warmup: None, warm: false, dense_only: false },
+    Variant { name: "sparse-lemke", method: Method::SparseLemke, warmup: None, warm: false, dense_only: false },
 ];
 const TOLS: [f64; 2] = [1e-5, 1e-8];
 const BUCKETS: [(usize, usize); 4] = [(0, 100), (100, 300), (300, 1000), (1000, usize::MAX)];
@@ -73,7 +81,8 @@ impl Row {
 
 fn options(v: &Variant, tol: f64, limit: f64) -> SolveOptions {
     let o = SolveOptions { time_limit: Some(limit), ..super::options(v.method, tol) };
-    SolveOptions { warmup: v.warmup.unwrap_or(o.warmup), ..o }
+    let sparse_lemke_min_n = if v.dense_only { usize::MAX } else { o.sparse_lemke_min_n };
+    SolveOptions { warmup: v.warmup.unwrap_or(o.warmup), sparse_lemke_min_n, ..o }
 }
 
 /// q perturbed by 1 % (relative, seeded): the next sub-step's problem.
@@ -95,10 +104,18 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
             plan.count, plan.min_n, plan.max_n
         )));
     }
-    if let Some(path) = &plan.csv {
-        crate::input::output_file(path, "--csv")?;
+    for (path, flag) in [(&plan.csv, "--csv"), (&plan.profile, "--profile")] {
+        if let Some(p) = path {
+            crate::input::output_file(p, flag)?;
+        }
     }
-    let set = synthetic_set(plan.count, plan.min_n, plan.max_n, plan.seed);
+    if !(plan.mu_max.is_finite() && plan.mu_max > 0.1) {
+        return Err(anyhow::Error::new(crate::input::BadInput).context(format!(
+            "--mu-max: expected a number above 0.1 (μ is drawn from [0.1, it]), found {}",
+            plan.mu_max
+        )));
+    }
+    let set = synthetic_set(plan.count, plan.min_n, plan.max_n, plan.seed, plan.mu_max);
     let mut rows = Vec::new();
     for (i, p) in set.iter().enumerate() {
         let g = friction_lcp(p);
@@ -141,7 +158,31 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     if let Some(path) = &plan.csv {
         write_csv(path, &rows).with_context(|| format!("{}: cannot write the CSV", path.display()))?;
     }
+    if let Some(path) = &plan.profile {
+        write_profile(plan, path, &rows)?;
+    }
     print_tables(plan, &rows)
+}
+
+/// The performance profile of the cold solves to 1e-8 (a skipped solve counts as unsolved).
+fn write_profile(plan: &Plan, path: &std::path::Path, rows: &[Row]) -> anyhow::Result<()> {
+    let names: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
+    let times: Vec<Vec<Option<f64>>> = names
+        .iter()
+        .map(|&name| {
+            let sel = select(rows, false, name, 1e-8, 0, usize::MAX);
+            sel.iter().map(|r| r.report.as_ref().filter(|x| x.status == Status::Converged).map(|x| x.seconds)).collect()
+        })
+        .collect();
+    let profile = super::profile::profile(&times);
+    let table = path.with_extension("profile.csv");
+    super::profile::write_csv(&table, &names, &profile, plan.count)
+        .with_context(|| format!("{}: cannot write", table.display()))?;
+    let title = format!(
+        "Performance profile: {} synthetic friction LCPs, {}–{} unknowns, to 1e-8, cold",
+        plan.count, plan.min_n, plan.max_n
+    );
+    super::profile::plot(path, &names, &profile, plan.count, &title)
 }
 
 fn write_csv(path: &PathBuf, rows: &[Row]) -> std::io::Result<()> {

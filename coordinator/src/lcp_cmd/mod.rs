@@ -1,6 +1,8 @@
 //! `tuftsweep lcp …`: solve one problem, check a collection against its references, benchmark.
 
 pub mod bench;
+pub mod profile;
+pub mod scenes;
 
 use std::collections::BTreeMap;
 use std::io::Write;

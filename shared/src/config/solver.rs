@@ -121,6 +121,7 @@ mod tests {
         assert_eq!((o.method, o.tol, o.time_limit, o.newton_iterations), (Method::Auto, 1e-5, None, 100));
         assert_eq!(o.warmup, Warmup::ToTolerance { max_sweeps: 10_000 });
         assert_eq!((o.proximal_steps, o.proximal_iterations, o.pgs_fallback, o.pgs_sweeps), (12, 60, 2000, 10_000));
+        assert_eq!(o.sparse_lemke_min_n, 200);
         let t = SolverToml::default();
         assert_eq!((t.tolerance, t.max_newton_iterations, t.pgs_warmup, t.pgs_contraction), (1e-5, 100, 10_000, 1.0));
         assert_eq!(SolveOptions::from(t), o);

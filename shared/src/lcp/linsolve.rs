@@ -34,6 +34,9 @@ pub(crate) struct Singular;
 const DENSE_MAX_N: usize = 200;
 /// Above `DENSE_MAX_N`, dense LU is still used when M has more than this fraction of entries.
 const DENSE_MIN_FILL: f64 = 0.30;
+/// Never dense above this size, however full M is: the n² buffer (128 MB here) is the limit the
+/// dense Lemke tableau keeps too.
+const DENSE_LIMIT_N: usize = 4000;
 /// A pivot smaller than this times the largest one marks the dense factor singular.
 const PIVOT_RATIO: Real = 1e-13;
 
@@ -56,7 +59,7 @@ pub enum Factorisation {
 pub(crate) fn choose(m: &Matrix) -> Factorisation {
     let n = m.nrows();
     let fill = m.nnz() as f64 / (n as f64 * n as f64).max(1.0);
-    if n <= DENSE_MAX_N || fill > DENSE_MIN_FILL {
+    if n <= DENSE_MAX_N || (fill > DENSE_MIN_FILL && n <= DENSE_LIMIT_N) {
         Factorisation::Dense
     } else {
         Factorisation::Sparse

@@ -325,6 +325,18 @@ impl Matrix {
         }
     }
 
+    /// Calls `f(i, M[i, j])` for each stored entry of column `j` (every row of a dense column).
+    #[inline]
+    pub fn for_each_col_of(&self, j: usize, mut f: impl FnMut(usize, Real)) {
+        match self {
+            Matrix::Dense(d) => d.col(j).iter().enumerate().for_each(|(i, &v)| f(i, v)),
+            Matrix::Sparse(s) => {
+                let (rows, vals) = s.col(j);
+                rows.iter().zip(vals).for_each(|(&i, &v)| f(i, v));
+            }
+        }
+    }
+
     /// `out += a · M[:, j]`.
     #[inline]
     pub fn axpy_col(&self, j: usize, a: Real, out: &mut [Real]) {

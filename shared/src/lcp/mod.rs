@@ -2,13 +2,15 @@
 //!
 //! This module solves *an* LCP and knows nothing of fibres (ARCHITECTURE.md's dependency rule). It has
 //! problem types ([`Lcp`], [`Matrix`]), readers for the Siconos and Matrix Market formats
-//! ([`io`]), three methods — Fischer–Burmeister semismooth Newton ([`fb_newton`]), Lemke's
-//! complementary pivoting ([`lemke`]) and projected Gauss–Seidel ([`pgs`]) — the solve policy that
-//! combines them ([`policy`]). Its tests and benchmarks use `sim::synthetic`'s friction LCPs.
+//! ([`io`]), the methods — Fischer–Burmeister semismooth Newton ([`fb_newton`]), Lemke's
+//! complementary pivoting on a dense tableau ([`lemke`]) and on a sparse LU of the basis
+//! ([`lemke_sparse`]), projected Gauss–Seidel ([`pgs`]) — and the solve policy that combines them
+//! ([`policy`]). Its tests and benchmarks use `sim::synthetic`'s friction LCPs.
 
 pub mod fb_newton;
 pub mod io;
 pub mod lemke;
+pub mod lemke_sparse;
 mod linsolve;
 pub use linsolve::Factorisation;
 pub mod matrix;

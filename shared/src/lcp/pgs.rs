@@ -36,6 +36,10 @@ pub struct PgsParams {
     /// over the last [`CONTRACTION_WINDOW`] sweeps [none: never]. The policy uses it to hand
     /// over to Newton as soon as PGS's linear convergence is slow.
     pub min_contraction: Option<Real>,
+    /// Stop as stagnated when the error has not halved in this many sweeps [none: never]: a run
+    /// that stalls (on the scene's degenerate friction LCPs, near 1e-7 … 1e-8) hands over to the
+    /// fall-backs without spending its whole sweep budget.
+    pub stall_window: Option<usize>,
 }
 
 impl PgsParams {
@@ -50,7 +54,15 @@ pub const CONTRACTION_WINDOW: usize = 5;
 
 impl Default for PgsParams {
     fn default() -> Self {
-        Self { tol: 1e-5, max_sweeps: 10_000, omega: 1.0, refresh: 20, time_limit: None, min_contraction: None }
+        Self {
+            tol: 1e-5,
+            max_sweeps: 10_000,
+            omega: 1.0,
+            refresh: 20,
+            time_limit: None,
+            min_contraction: None,
+            stall_window: None,
+        }
     }
 }
 
@@ -211,6 +223,8 @@ pub fn solve_operator(op: &mut dyn BlockOperator, scratch: &mut Scratch, z0: &[R
     let mut error = natural_map_error(&z, w, scale);
     let mut history = [error; CONTRACTION_WINDOW];
     let mut sweeps = 0;
+    // The error at the last halving, and the sweep it came at.
+    let mut halved = (error, 0usize);
     let termination = loop {
         if error <= p.tol {
             break Termination::Converged;
@@ -228,6 +242,11 @@ pub fn solve_operator(op: &mut dyn BlockOperator, scratch: &mut Scratch, z0: &[R
                 break Termination::Stagnated;
             }
             history[sweeps % CONTRACTION_WINDOW] = error;
+        }
+        if error <= 0.5 * halved.0 {
+            halved = (error, sweeps);
+        } else if p.stall_window.is_some_and(|w| sweeps - halved.1 >= w) {
+            break Termination::Stagnated;
         }
         for i in 0..op.blocks() {
             let (o, s) = op.block(i);

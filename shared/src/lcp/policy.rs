@@ -1,11 +1,12 @@
 //! The solve policy: a correct answer on hard problems, fast where Newton works.
 //!
 //! `auto` (docs/solver.md): (0) a few projected Gauss–Seidel sweeps as Newton's warm start (cheap:
-//! one pass over M each; `pgs_warmup`, 0 turns it off); (1) FB Newton; (2) on failure, proximal-point FB
+//! one pass over M each; `pgs_warmup`, 0 turns it off); (1) FB Newton; (1b) from
+//! [`SPARSE_LEMKE_MIN_N`] unknowns, Lemke on a sparse LU of the basis, polished by FB Newton; (2) on failure, proximal-point FB
 //! Newton on LCP(M + εI, q − ε z_k) with ε falling by 10 per outer step, warm-started; (3) a long
-//! PGS run polished by Newton (`pgs_fallback`, cheap, uncertified); (4) Lemke
-//! with the lexicographic rule, its answer polished by FB Newton; (5) otherwise the best iterate
-//! with an honest status. `infeasible` is reported only on two pieces of evidence together:
+//! PGS run polished by Newton (`pgs_fallback`, cheap, uncertified); (4) Lemke on the dense tableau
+//! with the lexicographic rule (up to its size limit), its answer polished by FB Newton; (5)
+//! otherwise the best iterate with an honest status. `infeasible` is reported only on two pieces of evidence together:
 //! Lemke ended on a secondary ray and Newton stopped at a stationary point of ψ, stagnated or
 //! failed its line search (not merely ran out of iterations or time). For a copositive-plus M the
 //! ray alone is a proof (Cottle, Pang & Stone, Thm 4.4.12); for other matrices it is evidence,
@@ -18,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::lcp::fb_newton::{FbNewton, NewtonOutcome, NewtonParams};
 use crate::lcp::lemke::{self, LemkeParams};
+use crate::lcp::lemke_sparse::{self, SparseLemkeParams};
 use crate::lcp::pgs::{self, BlockOperator, PgsParams};
 use crate::lcp::problem::Lcp;
 use crate::lcp::report::{MethodUsed, SolveReport, Stage, Status, Termination};
@@ -36,6 +38,8 @@ pub enum Method {
     Lemke,
     /// Projected Gauss–Seidel alone (by blocks when the problem has them).
     Pgs,
+    /// Lemke on a sparse LU of the basis alone, from z = 0.
+    SparseLemke,
 }
 
 /// The PGS warm-up of `auto`, before Newton.
@@ -104,6 +108,9 @@ pub struct SolveOptions {
     pub pgs_fallback: usize,
     /// `pgs` alone: sweeps at most [10 000].
     pub pgs_sweeps: usize,
+    /// `auto` only: from this many unknowns, Lemke on a sparse basis right after FB Newton
+    /// [`SPARSE_LEMKE_MIN_N`]; `usize::MAX` keeps the policy as it was before it (dense Lemke last).
+    pub sparse_lemke_min_n: usize,
 }
 
 impl Default for SolveOptions {
@@ -118,6 +125,7 @@ impl Default for SolveOptions {
             proximal_iterations: 60,
             pgs_fallback: 2000,
             pgs_sweeps: 10_000,
+            sparse_lemke_min_n: SPARSE_LEMKE_MIN_N,
         }
     }
 }
@@ -141,7 +149,9 @@ pub fn solve_operator(
         return solve_warm(&assemble(), z0, opts);
     }
     let start = Instant::now();
-    let out = pgs::solve_operator(op, scratch, z0, &PgsParams::with(opts.tol, max_sweeps, None, opts.time_limit));
+    let params =
+        PgsParams { stall_window: Some(STALL_SWEEPS), ..PgsParams::with(opts.tol, max_sweeps, None, opts.time_limit) };
+    let out = pgs::solve_operator(op, scratch, z0, &params);
     let seconds = start.elapsed().as_secs_f64();
     let converged = out.error <= opts.tol;
     let termination = if converged { Termination::Converged } else { Termination::MaxIterations };
@@ -159,10 +169,27 @@ pub fn solve_operator(
             z: out.z,
         };
     }
-    let mut r = solve_warm(&assemble(), &out.z, opts);
+    // PGS has had its turn: the assembled problem goes to the fall-backs without a second one.
+    let mut r = solve_warm(&assemble(), &out.z, &SolveOptions { warmup: Warmup::Off, ..*opts });
     r.stages.insert(0, stage);
     r
 }
+
+/// A scene's PGS (run to the tolerance on the contacts' operator) stops as stagnated when its
+/// error has not halved in this many sweeps: on the scene's degenerate LCPs at 1e-8 it stalls
+/// near 1e-7 … 1e-8 within tens of sweeps and would otherwise spend its whole budget there
+/// (docs/notes/2026-12-24-sparse-fallback.md).
+pub const STALL_SWEEPS: usize = 1000;
+
+/// From this many unknowns `auto`'s general warm-up ([`Warmup::GENERAL`]) runs PGS to the
+/// tolerance (stopped when it stalls) instead of only while it contracts: on the synthetic set's
+/// problems of 8 000–30 000 unknowns PGS alone solved in 0.07–0.12 s what FB Newton took seconds
+/// for (docs/notes/2026-12-24-sparse-fallback.md).
+pub const PGS_FIRST_N: usize = 4000;
+
+/// From this many unknowns `auto` pivots on a sparse basis ([`lemke_sparse`]) right after FB
+/// Newton, before the proximal and PGS fall-backs (measured: docs/notes/2026-12-24-sparse-fallback.md).
+pub const SPARSE_LEMKE_MIN_N: usize = 200;
 
 /// Solves from z = 0.
 pub fn solve(lcp: &Lcp, opts: &SolveOptions) -> SolveReport {
@@ -185,9 +212,12 @@ pub fn solve_warm(lcp: &Lcp, z0: &[Real], opts: &SolveOptions) -> SolveReport {
             run.lemke();
         }
         Method::Pgs => {
-            run.pgs(z0, opts.pgs_sweeps, None);
+            run.pgs(z0, opts.pgs_sweeps, None, None);
         }
         Method::Auto => run.auto(z0),
+        Method::SparseLemke => {
+            run.sparse_lemke();
+        }
     }
     run.finish(start)
 }
@@ -235,8 +265,17 @@ impl Run<'_> {
         }
     }
 
-    fn pgs(&mut self, z0: &[Real], max_sweeps: usize, min_contraction: Option<Real>) -> (Termination, Vec<Real>) {
-        let p = PgsParams::with(self.opts.tol, max_sweeps, min_contraction, self.remaining(None));
+    fn pgs(
+        &mut self,
+        z0: &[Real],
+        max_sweeps: usize,
+        min_contraction: Option<Real>,
+        stall_window: Option<usize>,
+    ) -> (Termination, Vec<Real>) {
+        let p = PgsParams {
+            stall_window,
+            ..PgsParams::with(self.opts.tol, max_sweeps, min_contraction, self.remaining(None))
+        };
         let t = Instant::now();
         let out = pgs::solve(self.lcp, z0, &p);
         self.record(MethodUsed::Pgs, out.sweeps, out.termination, t, out.z.clone());
@@ -281,6 +320,14 @@ impl Run<'_> {
         out
     }
 
+    fn sparse_lemke(&mut self) -> (Termination, Vec<Real>) {
+        let t = Instant::now();
+        let p = SparseLemkeParams { time_limit: self.remaining(None), ..SparseLemkeParams::default() };
+        let out = lemke_sparse::solve(self.lcp, &p);
+        self.record(MethodUsed::SparseLemke, out.pivots, out.termination, t, out.z.clone());
+        (out.termination, out.z)
+    }
+
     fn lemke(&mut self) -> (Termination, Vec<Real>) {
         let t = Instant::now();
         let p = LemkeParams { time_limit: self.remaining(None), ..LemkeParams::default() };
@@ -292,12 +339,17 @@ impl Run<'_> {
     fn auto(&mut self, z0: &[Real]) {
         let lcp = self.lcp;
         let warm;
-        let contraction = match self.opts.warmup {
-            Warmup::WhileContracting { factor, .. } => Some(factor),
-            _ => None,
+        // The warm-up: to the tolerance (stopped when it stalls), or while it contracts; from
+        // [`PGS_FIRST_N`] unknowns always to the tolerance, since one Newton iteration's sparse LU
+        // costs as much as hundreds of sweeps there.
+        let (sweeps, contraction) = match self.opts.warmup {
+            Warmup::WhileContracting { .. } if lcp.n() >= PGS_FIRST_N => (self.opts.pgs_sweeps, None),
+            Warmup::WhileContracting { max_sweeps, factor } => (max_sweeps, Some(factor)),
+            w => (w.max_sweeps(), None),
         };
-        let z0 = if self.opts.warmup.max_sweeps() > 0 {
-            warm = self.pgs(z0, self.opts.warmup.max_sweeps(), contraction).1;
+        let stall = contraction.is_none().then_some(STALL_SWEEPS);
+        let z0 = if sweeps > 0 {
+            warm = self.pgs(z0, sweeps, contraction, stall).1;
             if self.converged() {
                 return;
             }
@@ -316,6 +368,23 @@ impl Run<'_> {
         let first = self.newton(&mut fb, z0, MethodUsed::FbNewton);
         if self.converged() || self.out_of_time() {
             return;
+        }
+        // On a large problem, pivoting on a sparse basis is cheaper than the proximal and PGS
+        // fall-backs below (docs/notes/2026-12-24-sparse-fallback.md), and it finishes where they
+        // stall: it goes next.
+        let sparse = lcp.n() >= self.opts.sparse_lemke_min_n;
+        let mut ray = false;
+        if sparse {
+            let (end, z) = self.sparse_lemke();
+            ray = end == Termination::SecondaryRay;
+            if end == Termination::Converged && !self.converged() {
+                let t = Instant::now();
+                let out = fb.solve(lcp, &z, &self.newton_params());
+                self.record(MethodUsed::SparseLemkePolished, out.iterations, out.termination, t, fb.z().to_vec());
+            }
+            if self.converged() || self.out_of_time() {
+                return;
+            }
         }
         // Inexact proximal point on M + εI, warm-started from the best point so far: each
         // subproblem is solved only to a tenth of the current error (never below tol / 10).
@@ -367,7 +436,7 @@ impl Run<'_> {
         // It costs one pass over M per sweep where a Lemke pivot costs O(n²).
         if self.opts.pgs_fallback > 0 {
             let from = self.best_z();
-            let (end, z) = self.pgs(&from, self.opts.pgs_fallback, None);
+            let (end, z) = self.pgs(&from, self.opts.pgs_fallback, None, None);
             let ran = !matches!(end, Termination::Inapplicable | Termination::Diverged);
             if ran && !self.converged() && !self.out_of_time() {
                 let t = Instant::now();
@@ -379,7 +448,11 @@ impl Run<'_> {
             }
         }
         // Certified fall-back: Lemke, then polish.
+        // (Dense, up to its size limit, also after a sparse run that failed: its lexicographic rule
+        // does not cycle.)
         let (lemke_end, z) = self.lemke();
+        let lemke_end =
+            if lemke_end == Termination::Inapplicable && ray { Termination::SecondaryRay } else { lemke_end };
         if lemke_end == Termination::Converged {
             let t = Instant::now();
             let out = fb.solve(lcp, &z, &self.newton_params());

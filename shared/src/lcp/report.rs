@@ -62,6 +62,10 @@ pub enum MethodUsed {
     Pgs,
     /// PGS followed by an FB Newton polish.
     PgsPolished,
+    /// Lemke's method on a sparse LU of the basis.
+    SparseLemke,
+    /// Sparse Lemke followed by an FB Newton polish.
+    SparseLemkePolished,
 }
 
 /// One method's run inside a solve.

@@ -12,6 +12,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use super::chain::SegmentInertia;
+use super::dump::LcpDump;
 use super::roles::Role;
 use super::scene::{Scene, SceneParams};
 use super::stats::{Invariants, SolverStats, StageTimes};
@@ -199,6 +200,19 @@ pub fn run_case_within(
     run_first_columns(cfg, tuft, layer, record_frames, None, budget)
 }
 
+/// [`run_case_within`] writing the case's LCPs as `dump` says (`tuftsweep case --dump-lcp`); the
+/// result is the same as without it.
+pub fn run_case_dumping(
+    cfg: &CaseConfig,
+    tuft: &Tuft,
+    layer: u32,
+    record_frames: bool,
+    budget: Budget,
+    dump: LcpDump,
+) -> Result<CaseResult, CaseOverBudget> {
+    run_columns(cfg, tuft, layer, record_frames, None, budget, Some(dump))
+}
+
 /// [`run_case_within`], stopped after the first `limit` tooth columns when there is one (a hard
 /// scene's test of a case too long to run whole; `tooth_columns` is still the whole case's).
 pub(super) fn run_first_columns(
@@ -208,6 +222,19 @@ pub(super) fn run_first_columns(
     record_frames: bool,
     limit: Option<u32>,
     budget: Budget,
+) -> Result<CaseResult, CaseOverBudget> {
+    run_columns(cfg, tuft, layer, record_frames, limit, budget, None)
+}
+
+/// [`run_first_columns`] with the case's LCPs written to `dump`, if any.
+fn run_columns(
+    cfg: &CaseConfig,
+    tuft: &Tuft,
+    layer: u32,
+    record_frames: bool,
+    limit: Option<u32>,
+    budget: Budget,
+    dump: Option<LcpDump>,
 ) -> Result<CaseResult, CaseOverBudget> {
     let start = Instant::now();
     let t = TakerIn::new(&cfg.machine);
@@ -280,6 +307,7 @@ pub(super) fn run_first_columns(
     );
     let mut scene = Scene::new(&placed, teeth, scene_params(cfg, &t, &props));
     scene.budget = budget;
+    scene.dump = dump;
     let mut frames = Vec::new();
     if record_frames {
         frames.push(frame(&scene, 0));

@@ -272,8 +272,9 @@ pub fn friction_lcp(p: &FrictionParams) -> FrictionLcp {
 
 /// The benchmark set: `count` problems with unknowns log-uniform in [min_n, max_n], cone
 /// directions alternating 4 and 8, contact density alternating sparse (2 per fibre) and dense
-/// (8 per fibre), μ in [0.1, 1.0], seeds derived from `seed`.
-pub fn synthetic_set(count: usize, min_n: usize, max_n: usize, seed: u64) -> Vec<FrictionParams> {
+/// (8 per fibre), μ in [0.1, `mu_max`] (1.0 is the set BENCHMARKS.md has always used), seeds
+/// derived from `seed`.
+pub fn synthetic_set(count: usize, min_n: usize, max_n: usize, seed: u64, mu_max: Real) -> Vec<FrictionParams> {
     let mut rng = Rng::new(seed);
     (0..count)
         .map(|i| {
@@ -284,7 +285,7 @@ pub fn synthetic_set(count: usize, min_n: usize, max_n: usize, seed: u64) -> Vec
             FrictionParams {
                 contacts,
                 directions,
-                mu: (0.1, 1.0),
+                mu: (0.1, mu_max),
                 contacts_per_fibre: if dense { 8.0 } else { 2.0 },
                 seed: rng.next_u64(),
                 ..FrictionParams::default()
@@ -341,7 +342,7 @@ mod tests {
 
     #[test]
     fn the_set_spans_the_sizes() {
-        let set = synthetic_set(40, 30, 3000, 9);
+        let set = synthetic_set(40, 30, 3000, 9, 1.0);
         let n: Vec<usize> = set.iter().map(|p| p.unknowns()).collect();
         assert!(n.iter().all(|&k| (18..=3010).contains(&k)), "{n:?}");
         assert!(n.iter().any(|&k| k < 100) && n.iter().any(|&k| k > 1000));

@@ -5,7 +5,9 @@
 //! symmetric file stores one triangle and the other is mirrored). Lines starting with `%` are
 //! comments. Then `rows cols entries`, then one `row col value` triple per entry with 1-based
 //! indices; repeated entries are summed. The q file holds the n values of q, blank lines and
-//! `#` or `%` comments ignored.
+//! `#` or `%` comments ignored. A comment line `% blocks: 6 6 …` in the matrix file gives the
+//! problem's block partition (one friction contact a block), which block PGS uses; [`write`]
+//! writes it, so a scene's LCP read back is the one its solver saw.
 
 use std::path::Path;
 
@@ -63,7 +65,69 @@ pub fn parse(mtext: &str, mfile: &Path, qtext: &str, qfile: &Path) -> Result<Lcp
     }
     let m = CscMatrix::from_triplets(n, n, &triplets)
         .ok_or_else(|| invalid(mfile, "an entry lies outside M".to_string()))?;
-    Lcp::new(Matrix::Sparse(m), q).map_err(|e| invalid(mfile, e.to_string()))
+    let lcp = Lcp::new(Matrix::Sparse(m), q).map_err(|e| invalid(mfile, e.to_string()))?;
+    match blocks(mtext, mfile)? {
+        Some(b) => lcp.with_blocks(b).map_err(|e| invalid(mfile, format!("the `% blocks:` line: {e}"))),
+        None => Ok(lcp),
+    }
+}
+
+/// The comment that carries the block partition.
+const BLOCKS: &str = "% blocks:";
+
+/// The block sizes of a `% blocks:` comment line, if the file has one.
+fn blocks(text: &str, file: &Path) -> Result<Option<Vec<usize>>, ReadError> {
+    let Some((k, line)) = text.lines().enumerate().find(|(_, l)| l.starts_with(BLOCKS)) else {
+        return Ok(None);
+    };
+    let sizes = line[BLOCKS.len()..]
+        .split_whitespace()
+        .map(|w| w.parse::<usize>().map_err(|_| w.to_string()))
+        .collect::<Result<Vec<_>, _>>();
+    match sizes {
+        Ok(s) => Ok(Some(s)),
+        Err(found) => Err(ReadError::Parse {
+            file: file.to_path_buf(),
+            line: k + 1,
+            expected: "a block size (a non-negative integer)".to_string(),
+            found,
+        }),
+    }
+}
+
+/// Writes `lcp` as a Matrix Market `general` matrix file (with `comments`, each a line after the
+/// banner, and its block partition) and a q file, every value in the shortest form that reads
+/// back to the same bits, so [`read`] gives the same problem.
+pub fn write(lcp: &Lcp, matrix: &Path, q: &Path, comments: &[String]) -> std::io::Result<()> {
+    use std::fmt::Write as _;
+    let n = lcp.n();
+    let mut entries = String::new();
+    let mut nnz = 0usize;
+    lcp.m.for_each_col(|j, rows, values| {
+        for (k, &v) in values.iter().enumerate() {
+            let i = rows.map_or(k, |r| r[k]);
+            if v != 0.0 || rows.is_some() {
+                nnz += 1;
+                let _ = writeln!(entries, "{} {} {v:e}", i + 1, j + 1);
+            }
+        }
+    });
+    let mut text = String::from("%%MatrixMarket matrix coordinate real general\n");
+    for c in comments {
+        let _ = writeln!(text, "% {}", c.replace('\n', " "));
+    }
+    if let Some(b) = &lcp.blocks {
+        let sizes: Vec<String> = b.iter().map(usize::to_string).collect();
+        let _ = writeln!(text, "{BLOCKS} {}", sizes.join(" "));
+    }
+    let _ = writeln!(text, "{n} {n} {nnz}");
+    text.push_str(&entries);
+    crate::files::write_atomic(matrix, text.as_bytes())?;
+    let mut qtext = String::with_capacity(24 * n);
+    for v in &lcp.q {
+        let _ = writeln!(qtext, "{v:e}");
+    }
+    crate::files::write_atomic(q, qtext.as_bytes())
 }
 
 /// Which triangle(s) the file stores.
@@ -176,6 +240,25 @@ mod tests {
         let want = DenseMatrix::from_rows(&[&[5.0, 0.0, 1.0], &[-1.0, 0.0, 0.0], &[0.0, 0.0, 2.5]]);
         assert_eq!(p.m.to_dense(), want);
         assert_eq!(p.q, vec![1.0, -2.0, 0.3]);
+    }
+
+    #[test]
+    fn a_written_problem_reads_back_bit_for_bit_with_its_blocks() {
+        let dir = tempfile::tempdir().unwrap();
+        let (m, q) = (dir.path().join("p.mtx"), dir.path().join("p.q"));
+        let dense = DenseMatrix::from_rows(&[&[0.1 + 0.2, 0.0, -1e-300], &[7.0, 1.0 / 3.0, 0.0], &[0.0, 0.0, 2.5e17]]);
+        let p = Lcp::new(Matrix::Dense(dense), vec![-0.1, 1e-15, 3.0]).unwrap().with_blocks(vec![1, 2]).unwrap();
+        write(&p, &m, &q, &["case 700/8/0/50 step 12".to_string()]).unwrap();
+        let back = read(&m, &q).unwrap();
+        assert_eq!(back.m.to_dense(), p.m.to_dense());
+        assert_eq!(back.q, p.q);
+        assert_eq!(back.blocks, Some(vec![1, 2]));
+        assert!(std::fs::read_to_string(&m).unwrap().lines().nth(1).unwrap().contains("step 12"));
+        // A bad block line names its line; blocks that do not sum to n are refused.
+        let bad = GENERAL.replacen("% a comment", "% blocks: 1 x", 1);
+        assert_eq!(parse_err(&bad, Q3), ("m.mtx".to_string(), 2, "x".to_string()));
+        let bad = GENERAL.replacen("% a comment", "% blocks: 1 1", 1);
+        assert!(matches!(lcp(&bad, Q3), Err(ReadError::Invalid { .. })));
     }
 
     #[test]

@@ -177,3 +177,38 @@ fn huge_data_gives_a_finite_error() {
     let r = solve(&lcp, &SolveOptions { time_limit: Some(Real::INFINITY), ..opts(1e-8) });
     check_report(&lcp, &r);
 }
+
+/// From `sparse_lemke_min_n` unknowns a problem Newton does not finish goes to Lemke on a sparse
+/// basis before the proximal and PGS fall-backs, and its answer is certified; with the step off
+/// the policy is the one before it (proximal Newton next, no sparse stage).
+#[test]
+fn a_large_problem_newton_leaves_goes_to_sparse_pivoting_next() {
+    let g = friction_lcp(&FrictionParams { contacts: 60, seed: 5, ..Default::default() });
+    let base = SolveOptions { warmup: Warmup::Off, newton_iterations: 1, ..opts(1e-10) };
+    let r = solve(&g.lcp, &SolveOptions { sparse_lemke_min_n: 0, ..base });
+    check_report(&g.lcp, &r);
+    let methods: Vec<MethodUsed> = r.stages.iter().map(|s| s.method).collect();
+    assert_eq!(r.status, Status::Converged, "{methods:?}");
+    assert_eq!(methods[..2], [MethodUsed::FbNewton, MethodUsed::SparseLemke], "{methods:?}");
+    assert!(!methods.contains(&MethodUsed::ProximalNewton), "{methods:?}");
+    let r = solve(&g.lcp, &SolveOptions { sparse_lemke_min_n: usize::MAX, ..base });
+    let methods: Vec<MethodUsed> = r.stages.iter().map(|s| s.method).collect();
+    assert_eq!(methods[1], MethodUsed::ProximalNewton, "{methods:?}");
+    assert!(!methods.contains(&MethodUsed::SparseLemke), "{methods:?}");
+}
+
+/// PGS with a stall window stops as stagnated when its error has not halved in that many sweeps
+/// (two nearly parallel rows trade their impulse slowly: the contraction is 1 − 1e-9 a sweep),
+/// instead of spending its whole budget.
+#[test]
+fn a_stalled_pgs_stops_after_its_window() {
+    let m = DenseMatrix::from_rows(&[&[1.0, 1.0 - 1e-9], &[1.0 - 1e-9, 1.0]]);
+    let lcp = Lcp::new(Matrix::Dense(m), vec![-1.0, -1.0]).unwrap();
+    let p = crate::lcp::pgs::PgsParams { tol: 1e-12, ..Default::default() };
+    let long = crate::lcp::pgs::solve(&lcp, &[0.0, 0.0], &p);
+    assert_eq!((long.termination, long.sweeps), (Termination::MaxIterations, 10_000));
+    let p = crate::lcp::pgs::PgsParams { stall_window: Some(STALL_SWEEPS), ..p };
+    let short = crate::lcp::pgs::solve(&lcp, &[0.0, 0.0], &p);
+    assert_eq!(short.termination, Termination::Stagnated);
+    assert!(short.sweeps >= STALL_SWEEPS && short.sweeps < 2 * STALL_SWEEPS, "{}", short.sweeps);
+}

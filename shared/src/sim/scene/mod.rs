@@ -153,6 +153,8 @@ pub struct Scene {
     /// The case's time budget: once it has run out, a sub-step stops between its steps and solves
     /// stop at once (the case is then failed by its caller) [none].
     pub budget: Budget,
+    /// Where the step's LCPs are written, if anywhere (`tuftsweep case --dump-lcp`).
+    pub dump: Option<super::dump::LcpDump>,
 }
 
 /// A step that leaves a pair overlapping deeper than this (fraction of d_f, beyond the allowed
@@ -200,6 +202,7 @@ impl Scene {
             retried: 0,
             overlap_retries: 0,
             budget: Budget::UNLIMITED,
+            dump: None,
         }
     }
 

@@ -160,7 +160,9 @@ impl Scene {
             }
             self.ensure_dynamics(dynamics, &cands, &set, &dynamic);
             let terms = FibreTerms { dynamics, dynamic: &dynamic };
-            for island in islands(&cands, &set, &dynamic, self.fibres.len(), p.split_islands) {
+            for (place, island) in
+                islands(&cands, &set, &dynamic, self.fibres.len(), p.split_islands).into_iter().enumerate()
+            {
                 let mut clock = Instant::now();
                 if p.skip_static_islands && island_is_static(&cands, &island, &terms, &offsets) {
                     self.solver.skipped_islands += 1;
@@ -168,7 +170,10 @@ impl Scene {
                     continue;
                 }
                 let z0: Vec<f64> = island.iter().flat_map(|&c| z[c].iter().copied()).collect();
-                let r = self.solve_island(&cands, &island, &terms, &offsets, &z0, &mut clock);
+                let (r, assembled) = self.solve_island(&cands, &island, &terms, &offsets, &z0, &mut clock);
+                if self.dump.is_some() {
+                    self.dump_island(&cands, &island, &terms, &offsets, (&r, assembled), (round, place));
+                }
                 self.solver.record(&r);
                 let pn_max = r.z.iter().copied().fold(0.0, f64::max).max(f64::MIN_POSITIVE);
                 let mut o = 0;
@@ -255,17 +260,23 @@ impl Scene {
         offsets: &[f64],
         z0: &[f64],
         clock: &mut Instant,
-    ) -> SolveReport {
+    ) -> (SolveReport, Option<crate::lcp::Lcp>) {
         // A solve may take no longer than the case has left.
         let mut o = self.params.solver;
         if let Some(left) = self.budget.remaining_s() {
             o.time_limit = Some(o.time_limit.map_or(left, |t| t.min(left)));
         }
         let mut assembling = 0.0;
+        // The LCP the policy assembled, kept when the step's LCPs are written.
+        let mut assembled = None;
+        let keep = self.dump.is_some();
         let mut assemble_lcp = || {
             let t = Instant::now();
             let lcp = assemble(cands, island, terms, offsets);
             assembling += t.elapsed().as_secs_f64();
+            if keep {
+                assembled = Some(lcp.clone());
+            }
             lcp
         };
         let (mut op, scratch) = ContactOperator::new(&mut self.pgs, cands, island, terms, offsets);
@@ -273,6 +284,30 @@ impl Scene {
         let total = lap(clock);
         self.times.assemble += assembling;
         self.times.solve += total - assembling;
-        r
+        (r, assembled)
+    }
+
+    /// Writes an island's LCP to the dump (`tuftsweep case --dump-lcp`) when it qualifies: the
+    /// one the policy assembled, or, when PGS finished on the operator, the same rows assembled
+    /// now. Not timed as the solver's.
+    fn dump_island(
+        &self,
+        cands: &[ContactRows],
+        island: &[usize],
+        terms: &FibreTerms<'_>,
+        offsets: &[f64],
+        (r, assembled): (&SolveReport, Option<crate::lcp::Lcp>),
+        (round, place): (usize, usize),
+    ) {
+        let Some(dump) = self.dump.as_ref() else { return };
+        let fell_back = r.stages.len() > 1 || r.method != crate::lcp::report::MethodUsed::Pgs;
+        if !dump.wants(r.n, fell_back) {
+            return;
+        }
+        let lcp = assembled.unwrap_or_else(|| assemble(cands, island, terms, offsets));
+        let mut fibres: Vec<usize> = island.iter().flat_map(|&c| cands[c].fibre).collect();
+        fibres.sort_unstable();
+        fibres.dedup();
+        dump.write(&lcp, r, (self.steps, round, place, island.len(), fibres.len()), self.params.mu, self.h);
     }
 }

@@ -1,0 +1,192 @@
+//! `tuftsweep lcp bench --scenes DIR`: the methods side by side on LCPs recorded from real cases
+//! (`tuftsweep case … --dump-lcp DIR`), with a Dolan–Moré performance profile.
+//!
+//! Every problem in DIR (each `NAME.mtx` with its `NAME.q`) is solved by every variant from z = 0
+//! at the tolerance, one after the other in one process, so times compare as ratios on this
+//! shared machine. The profile of a variant is ρ(τ), the share of problems it solved within τ
+//! times the best variant's time on that problem (Dolan & Moré 2002; Acary, Brémond & Huber 2018
+//! report friction solvers this way).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use shared::lcp::io::read_problem;
+use shared::lcp::policy::solve_warm;
+use shared::lcp::{Lcp, Method, SolveOptions, SolveReport, Status};
+
+use super::profile::{self, rho, TAUS};
+use crate::input::BadInput;
+
+/// What to run.
+pub struct Plan {
+    /// The folder of recorded problems.
+    pub dir: PathBuf,
+    /// The tolerance.
+    pub tol: f64,
+    /// Per method and problem, seconds.
+    pub time_limit: f64,
+    /// Per-problem CSV.
+    pub csv: Option<PathBuf>,
+    /// The performance profile as SVG (and its table as CSV beside it, `NAME.profile.csv`).
+    pub profile: Option<PathBuf>,
+}
+
+/// A solver configuration under test.
+struct Variant {
+    name: &'static str,
+    method: Method,
+    /// `auto` with the sparse pivoting step off: the policy as it was before it.
+    dense_only: bool,
+}
+
+const VARIANTS: [Variant; 6] = [
+    Variant { name: "auto", method: Method::Auto, dense_only: false },
+    Variant { name: "auto, dense Lemke only", method: Method::Auto, dense_only: true },
+    Variant { name: "sparse-lemke", method: Method::SparseLemke, dense_only: false },
+    Variant { name: "lemke", method: Method::Lemke, dense_only: false },
+    Variant { name: "fb-newton", method: Method::FbNewton, dense_only: false },
+    Variant { name: "pgs", method: Method::Pgs, dense_only: false },
+];
+
+/// The recorded problems of `dir`, sorted by name.
+fn problems(dir: &Path) -> anyhow::Result<Vec<(String, Lcp)>> {
+    let bad = |m: String| anyhow::Error::new(BadInput).context(m);
+    let entries =
+        std::fs::read_dir(dir).map_err(|e| bad(format!("--scenes {}: cannot read the folder: {e}", dir.display())))?;
+    let mut names: Vec<PathBuf> =
+        entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "mtx")).collect();
+    names.sort();
+    if names.is_empty() {
+        return Err(bad(format!(
+            "--scenes {}: expected recorded problems (NAME.mtx with NAME.q, as `tuftsweep case --dump-lcp` writes), found none",
+            dir.display()
+        )));
+    }
+    names
+        .into_iter()
+        .map(|m| {
+            let q = m.with_extension("q");
+            let lcp = read_problem(&m, Some(&q)).map_err(|e| bad(e.to_string()))?;
+            let name = m.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            Ok((name, lcp))
+        })
+        .collect()
+}
+
+/// Runs the benchmark, prints the tables, writes the CSV and the profile.
+pub fn run(plan: &Plan) -> anyhow::Result<()> {
+    super::positive("--time-limit", plan.time_limit)?;
+    super::positive("--tol", plan.tol)?;
+    for (path, flag) in [(&plan.csv, "--csv"), (&plan.profile, "--profile")] {
+        if let Some(p) = path {
+            crate::input::output_file(p, flag)?;
+        }
+    }
+    let set = problems(&plan.dir)?;
+    // results[v][p]: None when skipped.
+    let mut results: Vec<Vec<Option<SolveReport>>> = vec![Vec::new(); VARIANTS.len()];
+    for (name, lcp) in &set {
+        for (v, var) in VARIANTS.iter().enumerate() {
+            // The dense tableau's own size limit refuses the largest (run, not solved).
+            let mut o = SolveOptions { time_limit: Some(plan.time_limit), ..super::options(var.method, plan.tol) };
+            if var.dense_only {
+                o.sparse_lemke_min_n = usize::MAX;
+            }
+            results[v].push(Some(solve_warm(lcp, &vec![0.0; lcp.n()], &o)));
+        }
+        tracing::info!(problem = name.as_str(), n = lcp.n(), "benchmarked");
+    }
+    if let Some(path) = &plan.csv {
+        write_csv(path, &set, &results).with_context(|| format!("{}: cannot write the CSV", path.display()))?;
+    }
+    let solved = |r: &Option<SolveReport>| r.as_ref().filter(|x| x.status == Status::Converged).map(|x| x.seconds);
+    let times: Vec<Vec<Option<f64>>> = results.iter().map(|v| v.iter().map(solved).collect()).collect();
+    let profile = profile::profile(&times);
+    if let Some(path) = &plan.profile {
+        let names: Vec<&str> = VARIANTS.iter().map(|v| v.name).collect();
+        let table = path.with_extension("profile.csv");
+        profile::write_csv(&table, &names, &profile, set.len())
+            .with_context(|| format!("{}: cannot write", table.display()))?;
+        let title = format!("Performance profile: {} recorded scene LCPs to {:.0e}", set.len(), plan.tol);
+        profile::plot(path, &names, &profile, set.len(), &title)?;
+    }
+    print_tables(plan, &set, &results, &profile)
+}
+
+fn write_csv(path: &Path, set: &[(String, Lcp)], results: &[Vec<Option<SolveReport>>]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    writeln!(f, "problem,n,variant,status,error,iterations,seconds,final_method,stages")?;
+    for (p, (name, lcp)) in set.iter().enumerate() {
+        for (v, var) in VARIANTS.iter().enumerate() {
+            write!(f, "{name},{},\"{}\",", lcp.n(), var.name)?;
+            match &results[v][p] {
+                Some(x) => writeln!(
+                    f,
+                    "{:?},{:e},{},{:e},{:?},{}",
+                    x.status,
+                    x.error,
+                    x.iterations,
+                    x.seconds,
+                    x.method,
+                    x.stages.len()
+                )?,
+                None => writeln!(f, "skipped,,,,,")?,
+            }
+        }
+    }
+    f.flush()
+}
+
+fn print_tables(
+    plan: &Plan,
+    set: &[(String, Lcp)],
+    results: &[Vec<Option<SolveReport>>],
+    profile: &[Vec<f64>],
+) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    let (lo, hi) = set.iter().fold((usize::MAX, 0), |(a, b), (_, l)| (a.min(l.n()), b.max(l.n())));
+    writeln!(
+        out,
+        "{} recorded problems in {} ({lo}–{hi} unknowns), tolerance {:.0e}, from z = 0, time limit {} s a solve; `auto` is the policy for LCPs in general\n",
+        set.len(),
+        plan.dir.display(),
+        plan.tol,
+        plan.time_limit
+    )?;
+    writeln!(
+        out,
+        "| variant | solved | run on | median s | largest s | total s | reported converged above the tolerance |"
+    )?;
+    writeln!(out, "|---|---|---|---|---|---|---|")?;
+    for (v, var) in VARIANTS.iter().enumerate() {
+        let run: Vec<&SolveReport> = results[v].iter().flatten().collect();
+        let solved = run.iter().filter(|r| r.status == Status::Converged).count();
+        let lying = run.iter().filter(|r| r.status == Status::Converged && r.error > plan.tol).count();
+        let mut t: Vec<f64> = run.iter().map(|r| r.seconds).collect();
+        t.sort_by(f64::total_cmp);
+        let median = t.get(t.len() / 2).copied().unwrap_or(f64::NAN);
+        let largest = t.last().copied().unwrap_or(f64::NAN);
+        let total: f64 = t.iter().sum();
+        writeln!(
+            out,
+            "| {} | {solved} | {} | {median:.3e} | {largest:.3e} | {total:.3} | {lying} |",
+            var.name,
+            run.len()
+        )?;
+    }
+    writeln!(out, "\nPerformance profile ρ(τ), the share solved within τ × the fastest time:\n")?;
+    write!(out, "| variant |")?;
+    for tau in TAUS {
+        write!(out, " τ = {tau} |")?;
+    }
+    writeln!(out, "\n|---|{}", "---|".repeat(TAUS.len()))?;
+    for (v, var) in VARIANTS.iter().enumerate() {
+        write!(out, "| {} |", var.name)?;
+        for tau in TAUS {
+            write!(out, " {:.2} |", rho(&profile[v], tau, set.len()))?;
+        }
+        writeln!(out)?;
+    }
+    Ok(())
+}
