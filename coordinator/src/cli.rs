@@ -296,8 +296,8 @@ enum LcpCommand {
         /// SVG file, its table beside it (NAME.profile.csv).
         #[arg(long)]
         profile: Option<PathBuf>,
-        /// Benchmark the recorded problems of this folder (NAME.mtx with NAME.q) instead of the
-        /// synthetic set.
+        /// Benchmark the recorded problems of this folder (NAME.mtx with NAME.q, as `case
+        /// --dump-lcp` writes them; also those of its sub-folders) instead of the synthetic set.
         #[arg(long)]
         scenes: Option<PathBuf>,
         /// With --scenes: the tolerance.

@@ -1,5 +1,6 @@
 //! `tuftsweep lcp bench --scenes DIR`: the methods side by side on LCPs recorded from real cases
-//! (`tuftsweep case … --dump-lcp DIR`), with a Dolan–Moré performance profile.
+//! (`tuftsweep case … --dump-lcp DIR`, one case's dump in DIR or one in each of its sub-folders),
+//! with a Dolan–Moré performance profile.
 //!
 //! Every problem in DIR (each `NAME.mtx` with its `NAME.q`) is solved by every variant from z = 0
 //! at the tolerance, one after the other in one process, so times compare as ratios on this
@@ -49,13 +50,21 @@ const VARIANTS: [Variant; 6] = [
     Variant { name: "pgs", method: Method::Pgs, dense_only: false },
 ];
 
-/// The recorded problems of `dir`, sorted by name.
+/// The recorded problems of `dir` and of its sub-folders (one dump a folder), sorted by path.
 fn problems(dir: &Path) -> anyhow::Result<Vec<(String, Lcp)>> {
     let bad = |m: String| anyhow::Error::new(BadInput).context(m);
-    let entries =
-        std::fs::read_dir(dir).map_err(|e| bad(format!("--scenes {}: cannot read the folder: {e}", dir.display())))?;
-    let mut names: Vec<PathBuf> =
-        entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "mtx")).collect();
+    let read = |d: &Path| {
+        std::fs::read_dir(d).map_err(|e| bad(format!("--scenes {}: cannot read the folder: {e}", d.display())))
+    };
+    let mut names = Vec::new();
+    for path in read(dir)?.flatten().map(|e| e.path()) {
+        if path.is_dir() {
+            names.extend(read(&path)?.flatten().map(|e| e.path()));
+        } else {
+            names.push(path);
+        }
+    }
+    names.retain(|p: &PathBuf| p.extension().is_some_and(|x| x == "mtx"));
     names.sort();
     if names.is_empty() {
         return Err(bad(format!(
@@ -68,7 +77,7 @@ fn problems(dir: &Path) -> anyhow::Result<Vec<(String, Lcp)>> {
         .map(|m| {
             let q = m.with_extension("q");
             let lcp = read_problem(&m, Some(&q)).map_err(|e| bad(e.to_string()))?;
-            let name = m.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+            let name = m.strip_prefix(dir).unwrap_or(&m).with_extension("").display().to_string();
             Ok((name, lcp))
         })
         .collect()
