@@ -179,7 +179,7 @@ pub fn solve_operator(
 /// error has not halved in this many sweeps: on the scene's degenerate LCPs at 1e-8 it stalls
 /// near 1e-7 … 1e-8 within tens of sweeps and would otherwise spend its whole budget there
 /// (docs/notes/2026-12-24-sparse-fallback.md).
-pub const STALL_SWEEPS: usize = 300;
+pub const STALL_SWEEPS: usize = 1000;
 
 /// From this many unknowns `auto`'s general warm-up ([`Warmup::GENERAL`]) runs PGS to the
 /// tolerance (stopped when it stalls) instead of only while it contracts: on the synthetic set's
