@@ -191,19 +191,7 @@ fn write_csv(path: &PathBuf, rows: &[Row]) -> std::io::Result<()> {
     for r in rows {
         let scenario = if r.warm { "warm" } else { "cold" };
         write!(f, "{},{},{},{},{scenario},{},{:e},", r.problem, r.n, r.directions, r.dense, r.variant, r.tol)?;
-        match &r.report {
-            Some(x) => writeln!(
-                f,
-                "{:?},{:e},{},{:e},{:?},{}",
-                x.status,
-                x.error,
-                x.iterations,
-                x.seconds,
-                x.method,
-                x.stages.len()
-            )?,
-            None => writeln!(f, "skipped,,,,,")?,
-        }
+        writeln!(f, "{}", super::report_cells(r.report.as_ref()))?;
     }
     f.flush()
 }

@@ -21,6 +21,17 @@ pub fn options(method: Method, tol: f64) -> SolveOptions {
     SolveOptions { method, tol, warmup: Warmup::GENERAL, ..SolveOptions::default() }
 }
 
+/// A solve's CSV cells of the benchmarks: status, error, iterations, seconds, final method,
+/// stages (`skipped` and empty cells for a solve not run).
+pub fn report_cells(r: Option<&shared::lcp::SolveReport>) -> String {
+    match r {
+        Some(x) => {
+            format!("{:?},{:e},{},{:e},{:?},{}", x.status, x.error, x.iterations, x.seconds, x.method, x.stages.len())
+        }
+        None => "skipped,,,,,".to_string(),
+    }
+}
+
 /// Checks that a command-line number is finite and positive (bad input otherwise).
 pub fn positive(flag: &str, v: f64) -> anyhow::Result<()> {
     if v.is_finite() && v > 0.0 {

@@ -128,20 +128,7 @@ fn write_csv(path: &Path, set: &[(String, Lcp)], results: &[Vec<Option<SolveRepo
     writeln!(f, "problem,n,variant,status,error,iterations,seconds,final_method,stages")?;
     for (p, (name, lcp)) in set.iter().enumerate() {
         for (v, var) in VARIANTS.iter().enumerate() {
-            write!(f, "{name},{},\"{}\",", lcp.n(), var.name)?;
-            match &results[v][p] {
-                Some(x) => writeln!(
-                    f,
-                    "{:?},{:e},{},{:e},{:?},{}",
-                    x.status,
-                    x.error,
-                    x.iterations,
-                    x.seconds,
-                    x.method,
-                    x.stages.len()
-                )?,
-                None => writeln!(f, "skipped,,,,,")?,
-            }
+            writeln!(f, "{name},{},\"{}\",{}", lcp.n(), var.name, super::report_cells(results[v][p].as_ref()))?;
         }
     }
     f.flush()

@@ -20,32 +20,13 @@ use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuSymbolicParams, NumericL
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
+use crate::lcp::lemke::LemkeParams;
 use crate::lcp::problem::Lcp;
 use crate::lcp::report::Termination;
 use crate::lcp::Real;
 
 /// Pivots between refactorisations of the basis.
 pub const REFACTOR: usize = 64;
-
-/// Parameters of the sparse Lemke method.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SparseLemkeParams {
-    /// Pivots at most [`None`: 50·n + 1000].
-    pub max_pivots: Option<usize>,
-    /// Entries of the entering column at or below this (relative to its largest) do not block
-    /// [1e-11].
-    pub pivot_tol: Real,
-    /// Ratios within this relative distance count as ties [1e-9].
-    pub tie_tol: Real,
-    /// Wall-time limit, seconds [none].
-    pub time_limit: Option<Real>,
-}
-
-impl Default for SparseLemkeParams {
-    fn default() -> Self {
-        Self { max_pivots: None, pivot_tol: 1e-11, tie_tol: 1e-9, time_limit: None }
-    }
-}
 
 /// The result.
 #[derive(Clone, Debug, PartialEq)]
@@ -166,8 +147,9 @@ impl<'a> Basis<'a> {
     }
 }
 
-/// Sparse Lemke on `lcp` from the textbook start (every w basic).
-pub fn solve(lcp: &Lcp, p: &SparseLemkeParams) -> SparseLemkeOutcome {
+/// Sparse Lemke on `lcp` from the textbook start (every w basic), with the dense method's
+/// parameters (its `max_n` aside: nothing here is of size n²).
+pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
     let start = Instant::now();
     let n = lcp.n();
     let max_pivots = p.max_pivots.unwrap_or(50 * n + 1000);
@@ -279,7 +261,7 @@ fn pivot(basis: &mut Basis<'_>, x: &mut [Real], c: &[Real], r: usize, entering: 
 #[allow(clippy::unwrap_used)]
 mod tests {
     use super::*;
-    use crate::lcp::lemke::{self, LemkeParams};
+    use crate::lcp::lemke;
     use crate::lcp::matrix::{CscMatrix, DenseMatrix, Matrix};
     use crate::lcp::testing::{murty, random_p_matrix_lcp};
     use crate::sim::synthetic::{friction_lcp, FrictionParams};
@@ -297,7 +279,7 @@ mod tests {
             let lcp = sparse(&random_p_matrix_lcp(30, seed));
             let dense = lemke::solve(&lcp, &LemkeParams::default());
             assert_eq!(dense.termination, Termination::Converged);
-            let cold = solve(&lcp, &SparseLemkeParams::default());
+            let cold = solve(&lcp, &LemkeParams::default());
             assert_eq!(cold.termination, Termination::Converged, "seed {seed}");
             let off = cold.z.iter().zip(&dense.z).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
             assert!(off < 1e-9, "seed {seed}: {off}");
@@ -310,7 +292,7 @@ mod tests {
     #[test]
     fn murty_takes_the_textbook_pivots_across_refactorisations() {
         let lcp = sparse(&murty(8));
-        let out = solve(&lcp, &SparseLemkeParams::default());
+        let out = solve(&lcp, &LemkeParams::default());
         assert_eq!((out.termination, out.pivots), (Termination::Converged, 255));
         assert!(out.factorisations > 255 / REFACTOR);
         assert_eq!(out.z[7], 256.0);
@@ -320,9 +302,9 @@ mod tests {
     #[test]
     fn an_infeasible_problem_ends_on_a_ray_and_limits_are_kept() {
         let lcp = Lcp::new(Matrix::Dense(DenseMatrix::from_rows(&[&[-1.0]])), vec![-1.0]).unwrap();
-        assert_eq!(solve(&lcp, &SparseLemkeParams::default()).termination, Termination::SecondaryRay);
+        assert_eq!(solve(&lcp, &LemkeParams::default()).termination, Termination::SecondaryRay);
         let lcp = sparse(&murty(8));
-        let out = solve(&lcp, &SparseLemkeParams { max_pivots: Some(10), ..Default::default() });
+        let out = solve(&lcp, &LemkeParams { max_pivots: Some(10), ..Default::default() });
         assert_eq!((out.termination, out.pivots), (Termination::MaxPivots, 10));
     }
 
@@ -332,7 +314,7 @@ mod tests {
     fn solves_friction_problems() {
         for seed in 1..4 {
             let g = friction_lcp(&FrictionParams { contacts: 60, seed, ..Default::default() });
-            let out = solve(&g.lcp, &SparseLemkeParams::default());
+            let out = solve(&g.lcp, &LemkeParams::default());
             assert_eq!(out.termination, Termination::Converged, "seed {seed}");
             assert!(out.factorisations > 2, "seed {seed}: {out:?}");
             assert!(g.lcp.error(&out.z) < 1e-10, "seed {seed}: {}", g.lcp.error(&out.z));

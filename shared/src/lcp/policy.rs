@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::lcp::fb_newton::{FbNewton, NewtonOutcome, NewtonParams};
 use crate::lcp::lemke::{self, LemkeParams};
-use crate::lcp::lemke_sparse::{self, SparseLemkeParams};
+use crate::lcp::lemke_sparse;
 use crate::lcp::pgs::{self, BlockOperator, PgsParams};
 use crate::lcp::problem::Lcp;
 use crate::lcp::report::{MethodUsed, SolveReport, Stage, Status, Termination};
@@ -322,7 +322,7 @@ impl Run<'_> {
 
     fn sparse_lemke(&mut self) -> (Termination, Vec<Real>) {
         let t = Instant::now();
-        let p = SparseLemkeParams { time_limit: self.remaining(None), ..SparseLemkeParams::default() };
+        let p = LemkeParams { time_limit: self.remaining(None), ..LemkeParams::default() };
         let out = lemke_sparse::solve(self.lcp, &p);
         self.record(MethodUsed::SparseLemke, out.pivots, out.termination, t, out.z.clone());
         (out.termination, out.z)
