@@ -31,7 +31,7 @@ pub const REFACTOR: usize = 64;
 /// The result.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SparseLemkeOutcome {
-    /// Why it stopped (`Singular`: the guessed basis could not be repaired).
+    /// Why it stopped (`Singular`: a basis could not be factorised).
     pub termination: Termination,
     /// Pivots taken.
     pub pivots: usize,
@@ -82,9 +82,8 @@ impl<'a> Basis<'a> {
         }
     }
 
-    /// Factorises the current basis; `Err(k)` names a basis position whose column is dependent
-    /// on the others (a zero pivot), when faer can say, else position `usize::MAX`.
-    fn factorise(&mut self) -> Result<(), usize> {
+    /// Factorises the current basis; false if faer finds it singular.
+    fn factorise(&mut self) -> bool {
         let n = self.vars.len();
         self.symbolic = None;
         self.pattern = None;
@@ -103,8 +102,9 @@ impl<'a> Basis<'a> {
             col_ptr.push(rows.len());
         }
         let pattern = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, rows);
-        let symbolic =
-            factorize_symbolic_lu(pattern.as_ref(), LuSymbolicParams::default()).map_err(|_| usize::MAX - 1)?;
+        let Ok(symbolic) = factorize_symbolic_lu(pattern.as_ref(), LuSymbolicParams::default()) else {
+            return false;
+        };
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_lu_scratch::<Real>(Par::Seq, Default::default()),
             symbolic.solve_in_place_scratch::<Real>(1, Par::Seq),
@@ -112,19 +112,13 @@ impl<'a> Basis<'a> {
         self.mem = MemBuffer::new(req);
         let h = SparseColMatRef::new(pattern.as_ref(), &self.values);
         let stack = MemStack::new(&mut self.mem);
-        let perm: Vec<usize> = symbolic.col_perm().arrays().0.to_vec();
-        symbolic.factorize_numeric_lu(&mut self.numeric, h, Par::Seq, stack, Default::default()).map_err(
-            |e| match e {
-                faer::sparse::linalg::LuError::SymbolicSingular { index } => {
-                    perm.get(index).copied().unwrap_or(usize::MAX)
-                }
-                _ => usize::MAX,
-            },
-        )?;
+        if symbolic.factorize_numeric_lu(&mut self.numeric, h, Par::Seq, stack, Default::default()).is_err() {
+            return false;
+        }
         self.symbolic = Some(symbolic);
         self.pattern = Some(pattern);
         self.etas.clear();
-        Ok(())
+        true
     }
 
     /// x ← B⁻¹ x; false if the factorisation is missing or the answer not finite.
@@ -178,7 +172,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
         return outcome(Termination::Converged, 0, 0, &basis, &x);
     }
     let mut factorisations = 1;
-    if basis.factorise().is_err() || !basis.solve(&mut x) {
+    if !basis.factorise() || !basis.solve(&mut x) {
         return outcome(Termination::Singular, 0, factorisations, &basis, &vec![0.0; n]);
     }
     // z₀ enters with column −d = −1 (B = I) and rises to max(−q_i): the most negative q_i leaves.
@@ -237,7 +231,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
         if basis.etas.len() >= REFACTOR {
             factorisations += 1;
             x.copy_from_slice(&lcp.q);
-            if basis.factorise().is_err() || !basis.solve(&mut x) {
+            if !basis.factorise() || !basis.solve(&mut x) {
                 return outcome(Termination::Singular, pivots, factorisations, &basis, &x);
             }
         }
