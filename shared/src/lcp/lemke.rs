@@ -52,8 +52,9 @@ pub struct LemkeOutcome {
     pub z: Vec<Real>,
 }
 
+/// A variable of w − M z − d z₀ = q: the basis of both Lemke methods is one of these a row.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Var {
+pub(crate) enum Var {
     W(usize),
     Z(usize),
     Z0,

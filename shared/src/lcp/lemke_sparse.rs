@@ -20,7 +20,7 @@ use faer::sparse::linalg::lu::{factorize_symbolic_lu, LuSymbolicParams, NumericL
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
-use crate::lcp::lemke::LemkeParams;
+use crate::lcp::lemke::{LemkeParams, Var};
 use crate::lcp::problem::Lcp;
 use crate::lcp::report::Termination;
 use crate::lcp::Real;
@@ -41,18 +41,10 @@ pub struct SparseLemkeOutcome {
     pub z: Vec<Real>,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Var {
-    W(usize),
-    Z(usize),
-    Z0,
-}
-
-/// A sparse LU of the basis B (columns e_i for w_i, −M[:, i] for z_i, −d for z₀) and the etas of
+/// A sparse LU of the basis B (columns e_i for w_i, −M[:, i] for z_i, −1 for z₀) and the etas of
 /// the pivots since.
 struct Basis<'a> {
     lcp: &'a Lcp,
-    d: Vec<Real>,
     vars: Vec<Var>,
     symbolic: Option<faer::sparse::linalg::lu::SymbolicLu<usize>>,
     numeric: NumericLu<usize, Real>,
@@ -78,7 +70,8 @@ impl<'a> Basis<'a> {
         match v {
             Var::W(i) => out.push((i, 1.0)),
             Var::Z(j) => self.lcp.m.for_each_col_of(j, |i, x| out.push((i, -x))),
-            Var::Z0 => out.extend(self.d.iter().enumerate().filter(|(_, &x)| x != 0.0).map(|(i, &x)| (i, -x))),
+            // The covering vector d = 1.
+            Var::Z0 => out.extend((0..self.vars.len()).map(|i| (i, -1.0))),
         }
     }
 
@@ -149,7 +142,6 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
     let max_pivots = p.max_pivots.unwrap_or(50 * n + 1000);
     let mut basis = Basis {
         lcp,
-        d: vec![1.0; n],
         vars: (0..n).map(Var::W).collect(),
         symbolic: None,
         numeric: NumericLu::new(),

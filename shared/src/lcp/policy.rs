@@ -154,7 +154,15 @@ pub fn solve_operator(
     let out = pgs::solve_operator(op, scratch, z0, &params);
     let seconds = start.elapsed().as_secs_f64();
     let converged = out.error <= opts.tol;
-    let termination = if converged { Termination::Converged } else { Termination::MaxIterations };
+    // PGS's own reason (the sweep limit, the stall rule, the time limit), converged only below
+    // the tolerance.
+    let termination = if converged {
+        Termination::Converged
+    } else if out.termination == Termination::Converged {
+        Termination::Stagnated
+    } else {
+        out.termination
+    };
     let stage = Stage { method: MethodUsed::Pgs, iterations: out.sweeps, termination, error: out.error, seconds };
     if converged {
         return SolveReport {
@@ -320,6 +328,13 @@ impl Run<'_> {
         out
     }
 
+    /// An FB Newton pass from another method's answer `z`, recorded as `method`.
+    fn polish(&mut self, fb: &mut FbNewton, z: &[Real], method: MethodUsed) {
+        let t = Instant::now();
+        let out = fb.solve(self.lcp, z, &self.newton_params());
+        self.record(method, out.iterations, out.termination, t, fb.z().to_vec());
+    }
+
     fn sparse_lemke(&mut self) -> (Termination, Vec<Real>) {
         let t = Instant::now();
         let p = LemkeParams { time_limit: self.remaining(None), ..LemkeParams::default() };
@@ -378,9 +393,7 @@ impl Run<'_> {
             let (end, z) = self.sparse_lemke();
             ray = end == Termination::SecondaryRay;
             if end == Termination::Converged && !self.converged() {
-                let t = Instant::now();
-                let out = fb.solve(lcp, &z, &self.newton_params());
-                self.record(MethodUsed::SparseLemkePolished, out.iterations, out.termination, t, fb.z().to_vec());
+                self.polish(&mut fb, &z, MethodUsed::SparseLemkePolished);
             }
             if self.converged() || self.out_of_time() {
                 return;
@@ -439,9 +452,7 @@ impl Run<'_> {
             let (end, z) = self.pgs(&from, self.opts.pgs_fallback, None, None);
             let ran = !matches!(end, Termination::Inapplicable | Termination::Diverged);
             if ran && !self.converged() && !self.out_of_time() {
-                let t = Instant::now();
-                let out = fb.solve(lcp, &z, &self.newton_params());
-                self.record(MethodUsed::PgsPolished, out.iterations, out.termination, t, fb.z().to_vec());
+                self.polish(&mut fb, &z, MethodUsed::PgsPolished);
             }
             if self.converged() || self.out_of_time() {
                 return;
@@ -454,9 +465,7 @@ impl Run<'_> {
         let lemke_end =
             if lemke_end == Termination::Inapplicable && ray { Termination::SecondaryRay } else { lemke_end };
         if lemke_end == Termination::Converged {
-            let t = Instant::now();
-            let out = fb.solve(lcp, &z, &self.newton_params());
-            self.record(MethodUsed::LemkePolished, out.iterations, out.termination, t, fb.z().to_vec());
+            self.polish(&mut fb, &z, MethodUsed::LemkePolished);
         }
         // Infeasibility needs both pieces of evidence: the ray, and Newton stuck (not merely out
         // of iterations or time) at a non-solution.
