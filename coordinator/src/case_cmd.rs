@@ -98,11 +98,8 @@ fn dump_plan(d: &DumpArgs, case: &str) -> anyhow::Result<LcpDump> {
     if d.dir.is_file() {
         return Err(fail("expected a folder, found a file".to_owned()));
     }
-    let stem = format!("{}-s", case.replace('/', "-"));
-    if let Ok(entries) = std::fs::read_dir(&d.dir) {
-        if entries.flatten().any(|e| e.file_name().to_string_lossy().starts_with(&stem)) {
-            return Err(fail(format!("already holds LCPs of case {case}: choose another folder or remove them")));
-        }
+    if LcpDump::holds(&d.dir, case) {
+        return Err(fail(format!("already holds LCPs of case {case}: choose another folder or remove them")));
     }
     if d.limit == 0 {
         return Err(bad("--dump-limit: expected at least 1, found 0".to_owned()));

@@ -80,9 +80,8 @@ impl Row {
 }
 
 fn options(v: &Variant, tol: f64, limit: f64) -> SolveOptions {
-    let o = SolveOptions { time_limit: Some(limit), ..super::options(v.method, tol) };
-    let sparse_lemke_min_n = if v.dense_only { usize::MAX } else { o.sparse_lemke_min_n };
-    SolveOptions { warmup: v.warmup.unwrap_or(o.warmup), sparse_lemke_min_n, ..o }
+    let o = super::variant_options(v.method, tol, limit, v.dense_only);
+    SolveOptions { warmup: v.warmup.unwrap_or(o.warmup), ..o }
 }
 
 /// q perturbed by 1 % (relative, seeded): the next sub-step's problem.

@@ -21,6 +21,13 @@ pub fn options(method: Method, tol: f64) -> SolveOptions {
     SolveOptions { method, tol, warmup: Warmup::GENERAL, ..SolveOptions::default() }
 }
 
+/// The benchmarks' options of a variant: `method` at `tol` with a time limit; `dense_only` turns
+/// `auto`'s sparse pivoting step off (the policy before it).
+pub fn variant_options(method: Method, tol: f64, time_limit: f64, dense_only: bool) -> SolveOptions {
+    let o = SolveOptions { time_limit: Some(time_limit), ..options(method, tol) };
+    SolveOptions { sparse_lemke_min_n: if dense_only { usize::MAX } else { o.sparse_lemke_min_n }, ..o }
+}
+
 /// A solve's CSV cells of the benchmarks: status, error, iterations, seconds, final method,
 /// stages (`skipped` and empty cells for a solve not run).
 pub fn report_cells(r: Option<&shared::lcp::SolveReport>) -> String {

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use shared::lcp::io::read_problem;
 use shared::lcp::policy::solve_warm;
-use shared::lcp::{Lcp, Method, SolveOptions, SolveReport, Status};
+use shared::lcp::{Lcp, Method, SolveReport, Status};
 
 use super::profile::{self, rho, TAUS};
 use crate::input::BadInput;
@@ -93,23 +93,20 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         }
     }
     let set = problems(&plan.dir)?;
-    // results[v][p]: None when skipped.
-    let mut results: Vec<Vec<Option<SolveReport>>> = vec![Vec::new(); VARIANTS.len()];
+    // results[v][p]; every variant runs on every problem (the dense tableau refuses the largest
+    // itself: run, not solved).
+    let mut results: Vec<Vec<SolveReport>> = vec![Vec::new(); VARIANTS.len()];
     for (name, lcp) in &set {
         for (v, var) in VARIANTS.iter().enumerate() {
-            // The dense tableau's own size limit refuses the largest (run, not solved).
-            let mut o = SolveOptions { time_limit: Some(plan.time_limit), ..super::options(var.method, plan.tol) };
-            if var.dense_only {
-                o.sparse_lemke_min_n = usize::MAX;
-            }
-            results[v].push(Some(solve_warm(lcp, &vec![0.0; lcp.n()], &o)));
+            let o = super::variant_options(var.method, plan.tol, plan.time_limit, var.dense_only);
+            results[v].push(solve_warm(lcp, &vec![0.0; lcp.n()], &o));
         }
         tracing::info!(problem = name.as_str(), n = lcp.n(), "benchmarked");
     }
     if let Some(path) = &plan.csv {
         write_csv(path, &set, &results).with_context(|| format!("{}: cannot write the CSV", path.display()))?;
     }
-    let solved = |r: &Option<SolveReport>| r.as_ref().filter(|x| x.status == Status::Converged).map(|x| x.seconds);
+    let solved = |r: &SolveReport| (r.status == Status::Converged).then_some(r.seconds);
     let times: Vec<Vec<Option<f64>>> = results.iter().map(|v| v.iter().map(solved).collect()).collect();
     let profile = profile::profile(&times);
     if let Some(path) = &plan.profile {
@@ -123,12 +120,12 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
     print_tables(plan, &set, &results, &profile)
 }
 
-fn write_csv(path: &Path, set: &[(String, Lcp)], results: &[Vec<Option<SolveReport>>]) -> std::io::Result<()> {
+fn write_csv(path: &Path, set: &[(String, Lcp)], results: &[Vec<SolveReport>]) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
     writeln!(f, "problem,n,variant,status,error,iterations,seconds,final_method,stages")?;
     for (p, (name, lcp)) in set.iter().enumerate() {
         for (v, var) in VARIANTS.iter().enumerate() {
-            writeln!(f, "{name},{},\"{}\",{}", lcp.n(), var.name, super::report_cells(results[v][p].as_ref()))?;
+            writeln!(f, "{name},{},\"{}\",{}", lcp.n(), var.name, super::report_cells(Some(&results[v][p])))?;
         }
     }
     f.flush()
@@ -137,7 +134,7 @@ fn write_csv(path: &Path, set: &[(String, Lcp)], results: &[Vec<Option<SolveRepo
 fn print_tables(
     plan: &Plan,
     set: &[(String, Lcp)],
-    results: &[Vec<Option<SolveReport>>],
+    results: &[Vec<SolveReport>],
     profile: &[Vec<f64>],
 ) -> anyhow::Result<()> {
     let mut out = std::io::stdout().lock();
@@ -156,7 +153,7 @@ fn print_tables(
     )?;
     writeln!(out, "|---|---|---|---|---|---|---|")?;
     for (v, var) in VARIANTS.iter().enumerate() {
-        let run: Vec<&SolveReport> = results[v].iter().flatten().collect();
+        let run = &results[v];
         let solved = run.iter().filter(|r| r.status == Status::Converged).count();
         let lying = run.iter().filter(|r| r.status == Status::Converged && r.error > plan.tol).count();
         let mut t: Vec<f64> = run.iter().map(|r| r.seconds).collect();

@@ -97,6 +97,18 @@ impl LcpDump {
         })
     }
 
+    /// The file-name prefix of `case`'s problems (`700-8-0-50-s`, then the step …).
+    fn prefix(case: &str) -> String {
+        format!("{}-s", case.replace('/', "-"))
+    }
+
+    /// Whether `dir` already holds problems of `case` (a new dump there would overwrite them).
+    pub fn holds(dir: &Path, case: &str) -> bool {
+        let prefix = Self::prefix(case);
+        std::fs::read_dir(dir)
+            .is_ok_and(|entries| entries.flatten().any(|e| e.file_name().to_string_lossy().starts_with(&prefix)))
+    }
+
     /// The folder.
     pub fn dir(&self) -> &Path {
         &self.dir
@@ -121,7 +133,7 @@ impl LcpDump {
             return;
         }
         let (step, round, island, contacts, fibres) = at;
-        let stem = format!("{}-s{step:06}-r{round}-i{island}", self.case.replace('/', "-"));
+        let stem = format!("{}{step:06}-r{round}-i{island}", Self::prefix(&self.case));
         let (status, method) = (name_of(&r.status), name_of(&r.method));
         let stage_names: Vec<String> = r.stages.iter().map(|s| name_of(&s.method)).collect();
         let meta = DumpMeta {
