@@ -59,7 +59,8 @@ pub struct NewtonParams {
     /// Stop as stagnated when neither the best error nor the merit ψ has fallen by half in this
     /// many iterations [10].
     pub stagnation_window: usize,
-    /// Wall-time limit in seconds [none].
+    /// Wall-time limit in seconds [none]; no iteration is begun that would end past it if it took
+    /// as long as the last one.
     pub time_limit: Option<Real>,
     /// When H is singular, retry with H + δ·diag(D_b), δ = this × max|M_ij| [1e-8]; 0 goes
     /// straight to the gradient step.
@@ -219,6 +220,7 @@ impl FbNewton {
         };
         let deg = p.degenerate_threshold * scale;
         let delta = p.singular_shift * lcp.m.max_abs().max(Real::MIN_POSITIVE);
+        let mut last_iteration = 0.0;
         for it in 0..=p.max_iter {
             if err <= p.tol {
                 out.termination = Termination::Converged;
@@ -231,7 +233,11 @@ impl FbNewton {
                 out.termination = Termination::Stagnated;
                 break;
             }
-            if p.time_limit.is_some_and(|t| start.elapsed().as_secs_f64() > t) {
+            // An iteration is not started when the last one's time would take the solve past the
+            // limit: one factorisation can take seconds at 10 000 unknowns, and it is not stopped
+            // inside.
+            let elapsed = start.elapsed().as_secs_f64();
+            if p.time_limit.is_some_and(|t| elapsed + last_iteration > t) {
                 out.termination = Termination::TimeLimit;
                 break;
             }
@@ -334,6 +340,7 @@ impl FbNewton {
                 best_err = err;
                 self.best_z.copy_from_slice(&self.z);
             }
+            last_iteration = start.elapsed().as_secs_f64() - elapsed;
         }
         // Return the best iterate seen, with its own error and merit.
         if best_err < err {

@@ -5,12 +5,18 @@
 //! only the numeric factorisation redone per Newton iteration (docs/solver.md; measured in docs/notes/2026-12-13-lcp-solver.md: dense LU
 //! to ~1000 unknowns, sparse beyond when the coupling is local; on the generator's friction
 //! problems sparse wins from a few hundred unknowns, docs/notes/2026-12-13-lcp-solver.md). Every solve checks its residual, so a
-//! near-singular H is reported as singular on both paths. All scratch is allocated when the
-//! solver is built; the dense path never allocates in `solve`. faer's simplicial sparse LU keeps
+//! near-singular H is reported as singular on both paths.
+//!
+//! Above [`REDUCE_MIN_N`] unknowns, rows with b_i = 0 exactly (FB Newton's rows at z_i = 0 < w_i,
+//! about half of a friction LCP's) are solved first and the factorisation is of the other rows
+//! only, its symbolic analysis redone when that set changes (measured on recorded scene LCPs:
+//! docs/notes/2026-12-24-reduced-newton.md). The full system's sparse analysis is made only when
+//! a solve needs it. The dense path's scratch is allocated when the solver is built and it never
+//! allocates in `solve` at or below [`REDUCE_MIN_N`]. faer's simplicial sparse LU keeps
 //! its buffers in `NumericLu` and grows them only when a pivot sequence needs more fill than any
 //! before; its supernodal LU (which faer picks for denser patterns, and which is 5–7× faster
 //! there, docs/notes/2026-12-13-lcp-solver.md) allocates contribution blocks in every factorisation. The policy takes
-//! faer's choice; `Factorisation::SparseSimplicial` forces the allocation-free path.
+//! faer's choice; `Factorisation::SparseSimplicial` forces the simplicial path.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::{factor, solve as dense_solve};
@@ -21,7 +27,7 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
-use crate::lcp::matrix::Matrix;
+use crate::lcp::matrix::{CscMatrix, Matrix};
 use crate::lcp::Real;
 
 /// The Newton matrix was numerically singular (or its solution not finite).
@@ -76,28 +82,87 @@ enum Factor {
 const RESIDUAL_TOL: Real = 1e-6;
 
 pub(crate) struct LinSolver {
-    factor: Factor,
+    kind: Factorisation,
+    /// The whole system's factorisation: the dense one at once, a sparse one (its symbolic
+    /// analysis) only when a solve first needs it, as a reduced solve does not.
+    factor: Option<Factor>,
     rhs0: Vec<Real>,
     mx: Vec<Real>,
+    /// The system without its fixed rows, for the last set of them (built when first needed).
+    reduced: Option<Box<Reduced>>,
+    /// Whether fixed rows are solved apart ([`REDUCE_MIN_N`]; never in a reduced system).
+    reduce: bool,
+}
+
+/// Above this size a system whose fixed rows (b_i = 0: x_i = r_i / a_i) are at least
+/// [`REDUCE_MIN_SHARE`] of it is solved on the other rows only.
+const REDUCE_MIN_N: usize = DENSE_MAX_N;
+/// See [`REDUCE_MIN_N`].
+const REDUCE_MIN_SHARE: f64 = 0.125;
+
+/// The system on the rows whose b_i ≠ 0, `M_RR` with its own solver. A row with b_i = 0 exactly
+/// reads a_i x_i = r_i: FB Newton's rows at z_i = 0 < w_i (the inactive side) are such rows, and
+/// at a friction LCP's iterates they are about half of the rows. Solving them first and moving
+/// their columns to the right-hand side is exact; the rest is a smaller factorisation.
+struct Reduced {
+    /// The rows kept, in order.
+    keep: Vec<usize>,
+    /// Whether each row is fixed (the set `keep` was built for).
+    fixed: Vec<bool>,
+    m: Matrix,
+    inner: LinSolver,
+    a: Vec<Real>,
+    b: Vec<Real>,
+    rhs: Vec<Real>,
+}
+
+impl Reduced {
+    fn new(m: &Matrix, fixed: Vec<bool>, kind: Factorisation) -> Self {
+        let keep: Vec<usize> = (0..fixed.len()).filter(|&i| !fixed[i]).collect();
+        let mut slot = vec![usize::MAX; fixed.len()];
+        for (k, &i) in keep.iter().enumerate() {
+            slot[i] = k;
+        }
+        let (mut col_ptr, mut row_idx, mut values) = (vec![0], Vec::new(), Vec::new());
+        for &j in &keep {
+            m.for_each_col_of(j, |i, v| {
+                if slot[i] != usize::MAX && v != 0.0 {
+                    row_idx.push(slot[i]);
+                    values.push(v);
+                }
+            });
+            col_ptr.push(row_idx.len());
+        }
+        let nr = keep.len();
+        let csc = CscMatrix::from_parts(nr, nr, col_ptr, row_idx, values)
+            .unwrap_or_else(|| unreachable!("a sub-matrix of a valid matrix, rows in order"));
+        let m = match m {
+            Matrix::Dense(_) => Matrix::Dense(csc.to_dense()),
+            Matrix::Sparse(_) => Matrix::Sparse(csc),
+        };
+        let inner_kind = match kind {
+            Factorisation::SparseSimplicial => Factorisation::SparseSimplicial,
+            _ => choose(&m),
+        };
+        let inner = LinSolver::with_reduction(&m, inner_kind, false);
+        Self { keep, fixed, m, inner, a: vec![0.0; nr], b: vec![0.0; nr], rhs: vec![0.0; nr] }
+    }
 }
 
 impl LinSolver {
     /// Builds the solver (and all its scratch) for matrices shaped like `m`.
     pub(crate) fn new(m: &Matrix, kind: Factorisation) -> Self {
-        let factor = match kind {
-            Factorisation::Dense => Factor::Dense(DenseLu::new(m.nrows())),
-            Factorisation::Sparse => Factor::Sparse(Box::new(SparseLu::new(m, false))),
-            Factorisation::SparseSimplicial => Factor::Sparse(Box::new(SparseLu::new(m, true))),
-        };
-        Self { factor, rhs0: vec![0.0; m.nrows()], mx: vec![0.0; m.nrows()] }
+        Self::with_reduction(m, kind, true)
+    }
+
+    fn with_reduction(m: &Matrix, kind: Factorisation, reduce: bool) -> Self {
+        let n = m.nrows();
+        let factor = (kind == Factorisation::Dense).then(|| Factor::Dense(DenseLu::new(n)));
+        Self { kind, factor, rhs0: vec![0.0; n], mx: vec![0.0; n], reduced: None, reduce: reduce && n > REDUCE_MIN_N }
     }
 
     pub(crate) fn kind(&self) -> Factorisation {
-        match &self.factor {
-            Factor::Dense(_) => Factorisation::Dense,
-            Factor::Sparse(s) if s.simplicial => Factorisation::SparseSimplicial,
-            Factor::Sparse(_) => Factorisation::Sparse,
-        }
+        self.kind
     }
 
     /// Solves `(diag(a) + diag(b)(M + shift·I)) x = rhs` in place; checks the residual.
@@ -110,10 +175,21 @@ impl LinSolver {
         rhs: &mut [Real],
     ) -> Result<(), Singular> {
         self.rhs0.copy_from_slice(rhs);
-        match &mut self.factor {
-            Factor::Dense(d) => d.solve(m, a, b, shift, rhs),
-            Factor::Sparse(s) => s.solve(m, a, b, shift, rhs),
-        }?;
+        let n = rhs.len();
+        let fixed = if self.reduce { (0..n).filter(|&i| b[i] == 0.0 && a[i] != 0.0).count() } else { 0 };
+        if fixed > 0 && fixed as f64 >= REDUCE_MIN_SHARE * n as f64 {
+            self.solve_reduced(m, a, b, shift, rhs)?;
+        } else {
+            let kind = self.kind;
+            match self.factor.get_or_insert_with(|| match kind {
+                Factorisation::Dense => Factor::Dense(DenseLu::new(n)),
+                Factorisation::Sparse => Factor::Sparse(Box::new(SparseLu::new(m, false))),
+                Factorisation::SparseSimplicial => Factor::Sparse(Box::new(SparseLu::new(m, true))),
+            }) {
+                Factor::Dense(d) => d.solve(m, a, b, shift, rhs),
+                Factor::Sparse(s) => s.solve(m, a, b, shift, rhs),
+            }?;
+        }
         if !rhs.iter().all(|v| v.is_finite()) {
             return Err(Singular);
         }
@@ -131,6 +207,45 @@ impl LinSolver {
         } else {
             Err(Singular)
         }
+    }
+}
+
+impl LinSolver {
+    /// Solves the fixed rows (b_i = 0, a_i ≠ 0) at once, moves their columns to the right-hand
+    /// side and solves the other rows' system with its own factorisation (rebuilt when the set of
+    /// fixed rows changes). `rhs0` holds the right-hand side on entry.
+    fn solve_reduced(
+        &mut self,
+        m: &Matrix,
+        a: &[Real],
+        b: &[Real],
+        shift: Real,
+        rhs: &mut [Real],
+    ) -> Result<(), Singular> {
+        let n = rhs.len();
+        let is_fixed = |i: usize| b[i] == 0.0 && a[i] != 0.0;
+        let same = self.reduced.as_ref().is_some_and(|r| (0..n).all(|i| r.fixed[i] == is_fixed(i)));
+        if !same {
+            let kind = self.kind();
+            self.reduced = Some(Box::new(Reduced::new(m, (0..n).map(is_fixed).collect(), kind)));
+        }
+        let r = self.reduced.as_mut().unwrap_or_else(|| unreachable!());
+        // x_I = r_I / a_I, and M x_I (x zero on the kept rows) into `mx`.
+        for i in 0..n {
+            rhs[i] = if r.fixed[i] { self.rhs0[i] / a[i] } else { 0.0 };
+        }
+        self.mx.fill(0.0);
+        m.mul_acc(rhs, &mut self.mx);
+        for (k, &i) in r.keep.iter().enumerate() {
+            r.a[k] = a[i];
+            r.b[k] = b[i];
+            r.rhs[k] = self.rhs0[i] - b[i] * self.mx[i];
+        }
+        r.inner.solve(&r.m, &r.a, &r.b, shift, &mut r.rhs)?;
+        for (k, &i) in r.keep.iter().enumerate() {
+            rhs[i] = r.rhs[k];
+        }
+        Ok(())
     }
 }
 
@@ -198,8 +313,6 @@ pub(crate) struct SparseLu {
     mem: MemBuffer,
     /// Set when the symbolic analysis failed; every solve then reports singular.
     broken: bool,
-    /// Forced simplicial.
-    simplicial: bool,
 }
 
 impl SparseLu {
@@ -267,7 +380,6 @@ impl SparseLu {
             diag_slot,
             mem: MemBuffer::new(req),
             broken,
-            simplicial,
         }
     }
 
@@ -347,6 +459,64 @@ mod tests {
                 // Well-conditioned (diagonally dominant): a few hundred ε is plenty.
                 assert!(err < 1e-12, "{kind:?}: {err}");
             }
+        }
+    }
+
+    /// rhs = H x with H = diag(a) + diag(b)(M + shift I).
+    fn rhs_of(m: &Matrix, a: &[Real], b: &[Real], shift: Real, x: &[Real]) -> Vec<Real> {
+        let n = x.len();
+        let mut mx = vec![0.0; n];
+        m.mul_acc(x, &mut mx);
+        (0..n).map(|i| a[i] * x[i] + b[i] * (mx[i] + shift * x[i])).collect()
+    }
+
+    #[test]
+    fn fixed_rows_are_solved_apart_and_the_rest_matches_the_whole_system() {
+        let n = 3 * REDUCE_MIN_N;
+        let d = banded(n, 11);
+        let (dense, sparse) = (Matrix::Dense(d.clone()), Matrix::Sparse(CscMatrix::from_dense(&d)));
+        let mut r = Rng::new(12);
+        let x: Vec<Real> = (0..n).map(|_| r.normal()).collect();
+        let a: Vec<Real> = (0..n).map(|_| r.range(-1.0, -0.1)).collect();
+        // Two sets of fixed rows (b_i = 0), about half of them each, then the first again.
+        let mut sets = Vec::new();
+        for seed in [13, 14] {
+            let mut r = Rng::new(seed);
+            sets.push((0..n).map(|_| if r.uniform() < 0.5 { 0.0 } else { r.range(-1.0, -0.5) }).collect::<Vec<_>>());
+        }
+        sets.push(sets[0].clone());
+        for (m, kind) in [
+            (&sparse, Factorisation::Sparse),
+            (&sparse, Factorisation::SparseSimplicial),
+            (&dense, Factorisation::Dense),
+        ] {
+            let mut s = LinSolver::new(m, kind);
+            for b in &sets {
+                let mut y = rhs_of(m, &a, b, 0.25, &x);
+                s.solve(m, &a, b, 0.25, &mut y).unwrap();
+                let err = y.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, Real::max);
+                assert!(err < 1e-12, "{kind:?}: {err}");
+                // The reduced system is of the other rows, and the whole one was never factorised.
+                let kept = b.iter().filter(|&&v| v != 0.0).count();
+                assert_eq!(s.reduced.as_ref().map(|r| r.keep.len()), Some(kept), "{kind:?}");
+                assert_eq!(s.factor.is_some(), kind == Factorisation::Dense, "{kind:?}");
+            }
+            // Few fixed rows: the whole system, with the same answer.
+            let few: Vec<Real> =
+                sets[1].iter().enumerate().map(|(i, &v)| if i % 50 == 0 { 0.0 } else { v.min(-0.5) }).collect();
+            let mut y = rhs_of(m, &a, &few, 0.25, &x);
+            s.solve(m, &a, &few, 0.25, &mut y).unwrap();
+            assert!(s.factor.is_some(), "{kind:?}");
+            let err = y.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, Real::max);
+            assert!(err < 1e-12, "{kind:?}: {err}");
+            // A row with a_i = b_i = 0 is not fixed: it stays in the reduced system and makes it
+            // singular, as it makes the whole one.
+            let (mut a0, mut y) = (a.clone(), vec![1.0; n]);
+            a0[7] = 0.0;
+            let mut b0 = sets[0].clone();
+            b0[7] = 0.0;
+            assert_eq!(s.solve(m, &a0, &b0, 0.25, &mut y), Err(Singular), "{kind:?}");
+            assert!(s.reduced.as_ref().is_some_and(|r| r.keep.contains(&7)), "{kind:?}");
         }
     }
 

@@ -164,6 +164,7 @@ pub fn solve_operator(
         out.termination
     };
     let stage = Stage { method: MethodUsed::Pgs, iterations: out.sweeps, termination, error: out.error, seconds };
+    tracing::trace!(n = out.z.len(), sweeps = out.sweeps, error = out.error, seconds, converged, "scene pgs");
     if converged {
         return SolveReport {
             n: out.z.len(),
@@ -180,6 +181,14 @@ pub fn solve_operator(
     // PGS has had its turn: the assembled problem goes to the fall-backs without a second one.
     let mut r = solve_warm(&assemble(), &out.z, &SolveOptions { warmup: Warmup::Off, ..*opts });
     r.stages.insert(0, stage);
+    tracing::trace!(
+        n = r.n,
+        method = ?r.method,
+        error = r.error,
+        seconds = start.elapsed().as_secs_f64(),
+        stages = ?r.stages.iter().map(|s| (s.method, s.iterations, s.seconds)).collect::<Vec<_>>(),
+        "scene fall-back"
+    );
     r
 }
 
