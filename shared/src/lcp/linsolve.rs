@@ -7,16 +7,19 @@
 //! problems sparse wins from a few hundred unknowns, docs/notes/2026-12-13-lcp-solver.md). Every solve checks its residual, so a
 //! near-singular H is reported as singular on both paths.
 //!
-//! Above [`REDUCE_MIN_N`] unknowns, rows with b_i = 0 exactly (FB Newton's rows at z_i = 0 < w_i,
-//! about half of a friction LCP's) are solved first and the factorisation is of the other rows
-//! only, its symbolic analysis redone when that set changes (measured on recorded scene LCPs:
-//! docs/notes/2026-12-24-reduced-newton.md). The full system's sparse analysis is made only when
-//! a solve needs it. The dense path's scratch is allocated when the solver is built and it never
-//! allocates in `solve` at or below [`REDUCE_MIN_N`]. faer's simplicial sparse LU keeps
-//! its buffers in `NumericLu` and grows them only when a pivot sequence needs more fill than any
-//! before; its supernodal LU (which faer picks for denser patterns, and which is 5–7× faster
-//! there, docs/notes/2026-12-13-lcp-solver.md) allocates contribution blocks in every factorisation. The policy takes
-//! faer's choice; `Factorisation::SparseSimplicial` forces the simplicial path.
+//! Above [`reduced::MIN_N`] unknowns, rows with b_i = 0 exactly (FB Newton's rows at z_i = 0 < w_i,
+//! about half of a friction LCP's) are solved first and only the other rows' system is factorised
+//! ([`reduced`]; measured on recorded scene LCPs: docs/notes/2026-12-24-reduced-newton.md). The
+//! whole system's sparse analysis is made only when a solve needs it.
+//!
+//! Allocation: the dense path's scratch is made when the solver is built, and neither its solve
+//! nor its reduced solve allocates. faer's simplicial sparse LU keeps its buffers in `NumericLu`
+//! and grows them only when a pivot sequence needs more fill than any before;
+//! `Factorisation::SparseSimplicial` forces it and never reduces, so it is the allocation-free
+//! sparse path. faer's supernodal LU (which faer picks for denser patterns, and which is 5–7×
+//! faster there, docs/notes/2026-12-13-lcp-solver.md) allocates contribution blocks in every
+//! factorisation, and `Factorisation::Sparse`'s reduced system is rebuilt (allocating) when its
+//! set of fixed rows changes. The policy takes faer's choice, `Sparse`.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::{factor, solve as dense_solve};
@@ -27,8 +30,10 @@ use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, MatMut, Par};
 
-use crate::lcp::matrix::{CscMatrix, Matrix};
+use crate::lcp::matrix::Matrix;
 use crate::lcp::Real;
+
+mod reduced;
 
 /// The Newton matrix was numerically singular (or its solution not finite).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -88,77 +93,22 @@ pub(crate) struct LinSolver {
     factor: Option<Factor>,
     rhs0: Vec<Real>,
     mx: Vec<Real>,
-    /// The system without its fixed rows, for the last set of them (built when first needed).
-    reduced: Option<Box<Reduced>>,
-    /// Whether fixed rows are solved apart ([`REDUCE_MIN_N`]; never in a reduced system).
-    reduce: bool,
-}
-
-/// Above this size a system whose fixed rows (b_i = 0: x_i = r_i / a_i) are at least
-/// [`REDUCE_MIN_SHARE`] of it is solved on the other rows only.
-const REDUCE_MIN_N: usize = DENSE_MAX_N;
-/// See [`REDUCE_MIN_N`].
-const REDUCE_MIN_SHARE: f64 = 0.125;
-
-/// The system on the rows whose b_i ≠ 0, `M_RR` with its own solver. A row with b_i = 0 exactly
-/// reads a_i x_i = r_i: FB Newton's rows at z_i = 0 < w_i (the inactive side) are such rows, and
-/// at a friction LCP's iterates they are about half of the rows. Solving them first and moving
-/// their columns to the right-hand side is exact; the rest is a smaller factorisation.
-struct Reduced {
-    /// The rows kept, in order.
-    keep: Vec<usize>,
-    /// Whether each row is fixed (the set `keep` was built for).
-    fixed: Vec<bool>,
-    m: Matrix,
-    inner: LinSolver,
-    a: Vec<Real>,
-    b: Vec<Real>,
-    rhs: Vec<Real>,
-}
-
-impl Reduced {
-    fn new(m: &Matrix, fixed: Vec<bool>, kind: Factorisation) -> Self {
-        let keep: Vec<usize> = (0..fixed.len()).filter(|&i| !fixed[i]).collect();
-        let mut slot = vec![usize::MAX; fixed.len()];
-        for (k, &i) in keep.iter().enumerate() {
-            slot[i] = k;
-        }
-        let (mut col_ptr, mut row_idx, mut values) = (vec![0], Vec::new(), Vec::new());
-        for &j in &keep {
-            m.for_each_col_of(j, |i, v| {
-                if slot[i] != usize::MAX && v != 0.0 {
-                    row_idx.push(slot[i]);
-                    values.push(v);
-                }
-            });
-            col_ptr.push(row_idx.len());
-        }
-        let nr = keep.len();
-        let csc = CscMatrix::from_parts(nr, nr, col_ptr, row_idx, values)
-            .unwrap_or_else(|| unreachable!("a sub-matrix of a valid matrix, rows in order"));
-        let m = match m {
-            Matrix::Dense(_) => Matrix::Dense(csc.to_dense()),
-            Matrix::Sparse(_) => Matrix::Sparse(csc),
-        };
-        let inner_kind = match kind {
-            Factorisation::SparseSimplicial => Factorisation::SparseSimplicial,
-            _ => choose(&m),
-        };
-        let inner = LinSolver::with_reduction(&m, inner_kind, false);
-        Self { keep, fixed, m, inner, a: vec![0.0; nr], b: vec![0.0; nr], rhs: vec![0.0; nr] }
-    }
+    /// Fixed rows solved apart ([`reduced`]); `None` at or below [`reduced::MIN_N`] unknowns, on
+    /// the forced-simplicial path and inside a reduced system.
+    reduction: Option<Box<reduced::Reduction>>,
 }
 
 impl LinSolver {
     /// Builds the solver (and all its scratch) for matrices shaped like `m`.
     pub(crate) fn new(m: &Matrix, kind: Factorisation) -> Self {
-        Self::with_reduction(m, kind, true)
+        Self::with_reduction(m, kind, kind != Factorisation::SparseSimplicial)
     }
 
     fn with_reduction(m: &Matrix, kind: Factorisation, reduce: bool) -> Self {
         let n = m.nrows();
         let factor = (kind == Factorisation::Dense).then(|| Factor::Dense(DenseLu::new(n)));
-        Self { kind, factor, rhs0: vec![0.0; n], mx: vec![0.0; n], reduced: None, reduce: reduce && n > REDUCE_MIN_N }
+        let reduction = (reduce && n > reduced::MIN_N).then(|| Box::new(reduced::Reduction::new(n)));
+        Self { kind, factor, rhs0: vec![0.0; n], mx: vec![0.0; n], reduction }
     }
 
     pub(crate) fn kind(&self) -> Factorisation {
@@ -176,8 +126,7 @@ impl LinSolver {
     ) -> Result<(), Singular> {
         self.rhs0.copy_from_slice(rhs);
         let n = rhs.len();
-        let fixed = if self.reduce { (0..n).filter(|&i| b[i] == 0.0 && a[i] != 0.0).count() } else { 0 };
-        if fixed > 0 && fixed as f64 >= REDUCE_MIN_SHARE * n as f64 {
+        if self.reduction.as_mut().is_some_and(|r| r.applies(a, b)) {
             self.solve_reduced(m, a, b, shift, rhs)?;
         } else {
             let kind = self.kind;
@@ -207,45 +156,6 @@ impl LinSolver {
         } else {
             Err(Singular)
         }
-    }
-}
-
-impl LinSolver {
-    /// Solves the fixed rows (b_i = 0, a_i ≠ 0) at once, moves their columns to the right-hand
-    /// side and solves the other rows' system with its own factorisation (rebuilt when the set of
-    /// fixed rows changes). `rhs0` holds the right-hand side on entry.
-    fn solve_reduced(
-        &mut self,
-        m: &Matrix,
-        a: &[Real],
-        b: &[Real],
-        shift: Real,
-        rhs: &mut [Real],
-    ) -> Result<(), Singular> {
-        let n = rhs.len();
-        let is_fixed = |i: usize| b[i] == 0.0 && a[i] != 0.0;
-        let same = self.reduced.as_ref().is_some_and(|r| (0..n).all(|i| r.fixed[i] == is_fixed(i)));
-        if !same {
-            let kind = self.kind();
-            self.reduced = Some(Box::new(Reduced::new(m, (0..n).map(is_fixed).collect(), kind)));
-        }
-        let r = self.reduced.as_mut().unwrap_or_else(|| unreachable!());
-        // x_I = r_I / a_I, and M x_I (x zero on the kept rows) into `mx`.
-        for i in 0..n {
-            rhs[i] = if r.fixed[i] { self.rhs0[i] / a[i] } else { 0.0 };
-        }
-        self.mx.fill(0.0);
-        m.mul_acc(rhs, &mut self.mx);
-        for (k, &i) in r.keep.iter().enumerate() {
-            r.a[k] = a[i];
-            r.b[k] = b[i];
-            r.rhs[k] = self.rhs0[i] - b[i] * self.mx[i];
-        }
-        r.inner.solve(&r.m, &r.a, &r.b, shift, &mut r.rhs)?;
-        for (k, &i) in r.keep.iter().enumerate() {
-            rhs[i] = r.rhs[k];
-        }
-        Ok(())
     }
 }
 
@@ -280,9 +190,41 @@ impl DenseLu {
         for i in 0..n {
             h[i + i * n] += a[i] + b[i] * shift;
         }
-        let mut hm = MatMut::from_column_major_slice_mut(h.as_mut_slice(), n, n);
+        self.factor_and_solve(n, rhs)
+    }
+
+    /// The system on the rows `keep` only (`slot[i]`: row i's place in `keep`, or `usize::MAX`),
+    /// in the leading `keep.len()`² of the same buffers: nothing is allocated.
+    fn solve_kept(
+        &mut self,
+        m: &Matrix,
+        (a, b, shift): (&[Real], &[Real], Real),
+        (keep, slot): (&[usize], &[usize]),
+        rhs: &mut [Real],
+    ) -> Result<(), Singular> {
+        let nr = keep.len();
+        let h = &mut self.h[..nr * nr];
+        h.fill(0.0);
+        for (kj, &j) in keep.iter().enumerate() {
+            let col = &mut h[kj * nr..(kj + 1) * nr];
+            m.for_each_col_of(j, |i, v| {
+                if slot[i] != usize::MAX {
+                    col[slot[i]] = b[i] * v;
+                }
+            });
+        }
+        for (k, &i) in keep.iter().enumerate() {
+            h[k + k * nr] += a[i] + b[i] * shift;
+        }
+        self.factor_and_solve(nr, rhs)
+    }
+
+    /// LU of the leading n × n of `h`, the pivot check, and the solve of `rhs` (length n).
+    fn factor_and_solve(&mut self, n: usize, rhs: &mut [Real]) -> Result<(), Singular> {
+        let mut hm = MatMut::from_column_major_slice_mut(&mut self.h[..n * n], n, n);
+        let (perm, perm_inv) = (&mut self.perm[..n], &mut self.perm_inv[..n]);
         let stack = MemStack::new(&mut self.mem);
-        factor::lu_in_place(hm.rb_mut(), &mut self.perm, &mut self.perm_inv, Par::Seq, stack, Default::default());
+        factor::lu_in_place(hm.rb_mut(), perm, perm_inv, Par::Seq, stack, Default::default());
         let (mut lo, mut hi) = (Real::INFINITY, 0.0 as Real);
         for i in 0..n {
             let u = hm[(i, i)].abs();
@@ -292,7 +234,7 @@ impl DenseLu {
         if lo.is_nan() || lo <= PIVOT_RATIO * hi {
             return Err(Singular);
         }
-        let perm = PermRef::new_checked(&self.perm, &self.perm_inv, n);
+        let perm = PermRef::new_checked(&self.perm[..n], &self.perm_inv[..n], n);
         let rhs = MatMut::from_column_major_slice_mut(rhs, n, 1);
         let stack = MemStack::new(&mut self.mem);
         dense_solve::solve_in_place(hm.rb(), hm.rb(), perm, rhs, Par::Seq, stack);
@@ -472,7 +414,7 @@ mod tests {
 
     #[test]
     fn fixed_rows_are_solved_apart_and_the_rest_matches_the_whole_system() {
-        let n = 3 * REDUCE_MIN_N;
+        let n = 3 * reduced::MIN_N;
         let d = banded(n, 11);
         let (dense, sparse) = (Matrix::Dense(d.clone()), Matrix::Sparse(CscMatrix::from_dense(&d)));
         let mut r = Rng::new(12);
@@ -485,21 +427,28 @@ mod tests {
             sets.push((0..n).map(|_| if r.uniform() < 0.5 { 0.0 } else { r.range(-1.0, -0.5) }).collect::<Vec<_>>());
         }
         sets.push(sets[0].clone());
+        let kept = |s: &LinSolver| s.reduction.as_ref().map(|r| r.kept().to_vec());
         for (m, kind) in [
             (&sparse, Factorisation::Sparse),
-            (&sparse, Factorisation::SparseSimplicial),
+            (&dense, Factorisation::Sparse),
             (&dense, Factorisation::Dense),
+            (&sparse, Factorisation::SparseSimplicial),
         ] {
             let mut s = LinSolver::new(m, kind);
+            let reduces = kind != Factorisation::SparseSimplicial;
             for b in &sets {
                 let mut y = rhs_of(m, &a, b, 0.25, &x);
                 s.solve(m, &a, b, 0.25, &mut y).unwrap();
                 let err = y.iter().zip(&x).map(|(p, q)| (p - q).abs()).fold(0.0, Real::max);
                 assert!(err < 1e-12, "{kind:?}: {err}");
-                // The reduced system is of the other rows, and the whole one was never factorised.
-                let kept = b.iter().filter(|&&v| v != 0.0).count();
-                assert_eq!(s.reduced.as_ref().map(|r| r.keep.len()), Some(kept), "{kind:?}");
-                assert_eq!(s.factor.is_some(), kind == Factorisation::Dense, "{kind:?}");
+                // The reduced system is of the other rows, and the whole one was never factorised
+                // (the dense one's buffers are made at once); the forced-simplicial path is whole.
+                let others: Vec<usize> = (0..n).filter(|&i| b[i] != 0.0).collect();
+                assert_eq!(kept(&s), reduces.then_some(others), "{kind:?}");
+                assert_eq!(s.factor.is_some(), !reduces || kind == Factorisation::Dense, "{kind:?}");
+            }
+            if !reduces {
+                continue;
             }
             // Few fixed rows: the whole system, with the same answer.
             let few: Vec<Real> =
@@ -516,7 +465,7 @@ mod tests {
             let mut b0 = sets[0].clone();
             b0[7] = 0.0;
             assert_eq!(s.solve(m, &a0, &b0, 0.25, &mut y), Err(Singular), "{kind:?}");
-            assert!(s.reduced.as_ref().is_some_and(|r| r.keep.contains(&7)), "{kind:?}");
+            assert!(kept(&s).is_some_and(|k| k.contains(&7)), "{kind:?}");
         }
     }
 
