@@ -190,21 +190,31 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
             Var::Z0 => unreachable!("handled above"),
         };
         basis.column(entering, &mut a);
-        c.fill(0.0);
-        for &(i, v) in &a {
-            c[i] = v;
-        }
-        if !basis.solve(&mut c) {
-            return outcome(Termination::Singular, pivots, factorisations, &basis, &x);
-        }
-        let cmax = c.iter().fold(0.0 as Real, |m, v| m.max(v.abs()));
-        let ptol = p.pivot_tol * cmax.max(Real::MIN_POSITIVE);
-        let mut theta = Real::INFINITY;
-        for i in 0..n {
-            if c[i] > ptol {
-                theta = theta.min(x[i].max(0.0) / c[i]);
+        let mut fresh = basis.etas.is_empty();
+        let (ptol, theta) = loop {
+            c.fill(0.0);
+            for &(i, v) in &a {
+                c[i] = v;
             }
-        }
+            if !basis.solve(&mut c) {
+                return outcome(Termination::Singular, pivots, factorisations, &basis, &x);
+            }
+            let cmax = c.iter().fold(0.0 as Real, |m, v| m.max(v.abs()));
+            let ptol = p.pivot_tol * cmax.max(Real::MIN_POSITIVE);
+            let theta = (0..n).filter(|&i| c[i] > ptol).map(|i| x[i].max(0.0) / c[i]).fold(Real::INFINITY, Real::min);
+            if theta.is_finite() || fresh {
+                break (ptol, theta);
+            }
+            // No row blocks the entering column: before that is reported as a ray, the basis is
+            // factorised afresh and x and the column solved again, so that the etas' rounding
+            // cannot make one.
+            fresh = true;
+            factorisations += 1;
+            x.copy_from_slice(&lcp.q);
+            if !basis.factorise() || !basis.solve(&mut x) {
+                return outcome(Termination::Singular, pivots, factorisations, &basis, &x);
+            }
+        };
         if !theta.is_finite() {
             return outcome(Termination::SecondaryRay, pivots, factorisations, &basis, &x);
         }
