@@ -97,3 +97,41 @@ fn siconos_collection_when_available() {
     assert!(out.status.success(), "{text}\n{}", String::from_utf8_lossy(&out.stderr));
     assert!(text.contains("20 passed, 0 failed"), "{text}");
 }
+
+/// `lcp bench --write-problems` writes the synthetic set as Matrix Market + q, which solve again
+/// with `lcp solve` to the sizes the bench reports, and a second run does not overwrite them.
+#[test]
+fn the_synthetic_set_is_written_and_solves_again() {
+    let d = temp_dir("write-problems");
+    let dir = d.join("set");
+    let args = ["lcp", "bench", "--count", "3", "--min-n", "30", "--max-n", "90", "--time-limit", "5"];
+    let mut with = args.to_vec();
+    with.extend(["--write-problems", dir.to_str().unwrap()]);
+    let out = tuftsweep(&with);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let mut names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    names.sort();
+    let mtx: Vec<_> = names.iter().filter(|p| p.extension().is_some_and(|x| x == "mtx")).collect();
+    assert_eq!((mtx.len(), names.len()), (3, 6), "{names:?}");
+    for m in &mtx {
+        let text = std::fs::read_to_string(m).unwrap();
+        let size: usize =
+            text.lines().find(|l| !l.starts_with('%')).unwrap().split_whitespace().next().unwrap().parse().unwrap();
+        assert!((30..=90).contains(&size), "{}: {size} unknowns", m.display());
+        let q = m.with_extension("q");
+        let out =
+            tuftsweep(&["lcp", "solve", m.to_str().unwrap(), "--q", q.to_str().unwrap(), "--tol", "1e-8", "--json"]);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!((r["n"].as_u64(), r["status"].as_str()), (Some(size as u64), Some("converged")), "{r}");
+    }
+    let before = std::fs::read(mtx[0]).unwrap();
+    let out = tuftsweep(&with);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("--write-problems"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(mtx[0]).unwrap(), before);
+}

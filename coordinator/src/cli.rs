@@ -303,6 +303,11 @@ enum LcpCommand {
         /// With --scenes: the tolerance.
         #[arg(long, default_value_t = 1e-8, requires = "scenes")]
         tol: f64,
+        /// Also write each synthetic problem to this folder (NAME.mtx with NAME.q, as `case
+        /// --dump-lcp` does), to solve again with `lcp solve` or `lcp bench --scenes`; a problem
+        /// already there is not overwritten.
+        #[arg(long, conflicts_with = "scenes")]
+        write_problems: Option<PathBuf>,
     },
 }
 
@@ -425,6 +430,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 profile,
                 scenes,
                 tol,
+                write_problems,
             } => {
                 if let Some(dir) = scenes {
                     let plan = crate::lcp_cmd::scenes::Plan { dir, tol, time_limit, csv, profile };
@@ -440,6 +446,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                     csv,
                     mu_max,
                     profile,
+                    write_problems,
                 };
                 crate::lcp_cmd::bench::run(&plan)
             }

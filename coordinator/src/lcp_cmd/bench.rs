@@ -35,6 +35,8 @@ pub struct Plan {
     pub mu_max: f64,
     /// The performance profile of the cold solves to 1e-8, as SVG (its table beside it, NAME.profile.csv).
     pub profile: Option<PathBuf>,
+    /// A folder to write each problem to (Matrix Market and q).
+    pub write_problems: Option<PathBuf>,
 }
 
 /// A solver configuration under test.
@@ -115,6 +117,37 @@ pub fn run(plan: &Plan) -> anyhow::Result<()> {
         )));
     }
     let set = synthetic_set(plan.count, plan.min_n, plan.max_n, plan.seed, plan.mu_max);
+    let name = |i: usize| format!("synthetic-seed{}-{i:03}", plan.seed);
+    if let Some(dir) = &plan.write_problems {
+        crate::input::output_folder(dir, "--write-problems")?;
+        if let Some(i) = (0..set.len()).find(|&i| dir.join(format!("{}.mtx", name(i))).exists()) {
+            return Err(anyhow::Error::new(crate::input::BadInput).context(format!(
+                "--write-problems {}: expected a folder without this set's problems, found {}.mtx (nothing was written)",
+                dir.display(),
+                name(i)
+            )));
+        }
+        // All of them first, so that they are there before the (long) benchmark.
+        for (i, p) in set.iter().enumerate() {
+            let (g, n) = (friction_lcp(p), p.unknowns());
+            let (m, q) = (dir.join(format!("{}.mtx", name(i))), dir.join(format!("{}.q", name(i))));
+            let about = format!(
+                "tuftsweep lcp bench --seed {} --count {} --min-n {} --max-n {} --mu-max {}: problem {i}, n {n}, \
+                 {} contacts, {} directions, {} contacts a fibre",
+                plan.seed,
+                plan.count,
+                plan.min_n,
+                plan.max_n,
+                plan.mu_max,
+                p.contacts,
+                p.directions,
+                p.contacts_per_fibre
+            );
+            shared::lcp::io::matrix_market::write(&g.lcp, &m, &q, &[about])
+                .with_context(|| format!("--write-problems: cannot write {}", m.display()))?;
+        }
+        tracing::info!(dir = %dir.display(), problems = set.len(), "problems written");
+    }
     let mut rows = Vec::new();
     for (i, p) in set.iter().enumerate() {
         let g = friction_lcp(p);
