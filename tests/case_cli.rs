@@ -292,3 +292,38 @@ fn a_case_writes_its_lcps_which_solve_again() {
         .unwrap()
         .starts_with("variant,tau,solved_share"));
 }
+
+/// `--set KEY=VALUE` is the configuration file's field set on the command line: the same case as
+/// with a file that sets it, and an unknown key, a wrong type or a value out of range is refused
+/// with exit 2, naming it.
+#[test]
+fn a_set_field_is_the_same_as_a_file_that_sets_it() {
+    let dir: TempDir = temp_dir("set-field");
+    let file = dir.join("small.toml");
+    std::fs::write(&file, "[tuft]\nfibres = 24\nkappa = 6.0\n\n[material]\nfriction = 0.35\n").unwrap();
+    let point = ["--speed", "700", "--gauge", "8", "--tuft", "0", "--layer", "50"];
+    let mut by_file = point.to_vec();
+    by_file.extend(["--config", file.to_str().unwrap()]);
+    let mut by_set = point.to_vec();
+    by_set.extend(["--set", "tuft.fibres=24", "--set", "tuft.kappa=6", "--set", "material.friction=0.35"]);
+    let (mut a, mut b) = (case(&by_file), case(&by_set));
+    for v in [&mut a, &mut b] {
+        v.as_object_mut().unwrap().retain(|k, _| k != "seconds" && k != "stages");
+    }
+    assert_eq!(a, b);
+    // And it is not the default case.
+    let mut default = case(&point[..]);
+    default.as_object_mut().unwrap().retain(|k, _| k != "seconds" && k != "stages");
+    assert_ne!(a, default);
+    for (set, says) in [
+        ("material.frictoin=0.3", "frictoin"),
+        ("material.friction=9", "material.friction"),
+        ("tuft.kappa=high", "TOML value"),
+        ("kappa=6", "dotted"),
+    ] {
+        let out = tuftsweep(&["case", "--set", set]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "--set {set}: {err}");
+        assert!(err.contains(says) && err.contains(set), "--set {set}: {err}");
+    }
+}

@@ -6,17 +6,20 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use shared::budget::Budget;
+use shared::config::overrides::Override;
 use shared::config::{CaseConfig, Point};
 use shared::sim::dump::LcpDump;
 use shared::sim::{run_case_dumping, run_case_within, CaseResult};
 
-use crate::input::{bad, config_name, load_config, make_tuft_within, output_file};
+use crate::input::{bad, config_name, load_config_with, make_tuft_within, output_file};
 
 /// `tuftsweep case`'s raw arguments.
 #[derive(Debug)]
 pub struct CaseArgs {
     /// The configuration file, or the defaults.
     pub config: Option<PathBuf>,
+    /// `--set` overrides of it.
+    pub sets: Vec<Override>,
     /// `--speed`, rpm.
     pub speed: Option<f64>,
     /// `--gauge`, thou.
@@ -70,8 +73,8 @@ pub struct Plan {
 /// The configuration from `--config` (or the default) with `--speed` and `--gauge` applied,
 /// validated, and the tuft and layer checked against it.
 pub fn plan(a: CaseArgs) -> anyhow::Result<Plan> {
-    let CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit, dump } = a;
-    let base = load_config(config.as_deref())?;
+    let CaseArgs { config, sets, speed, gauge, tuft, layer, json, snapshot, time_limit, dump } = a;
+    let base = load_config_with(config.as_deref(), &sets)?;
     let source = config_name(config.as_deref());
     let here = base.point();
     let at = Point::new(speed.unwrap_or(here.speed_rpm), gauge.unwrap_or(here.gauge_thou));

@@ -137,6 +137,10 @@ enum Command {
         /// A configuration file (TOML); the defaults otherwise.
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Set one field of the configuration, KEY=VALUE with a dotted key (e.g. --set
+        /// tuft.kappa=6); repeatable, checked as the file's fields are.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<shared::config::overrides::Override>,
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
@@ -180,6 +184,10 @@ enum Command {
         /// A configuration file (TOML); the defaults otherwise.
         #[arg(long)]
         config: Option<PathBuf>,
+        /// Set one field of the configuration, KEY=VALUE with a dotted key (e.g. --set
+        /// material.friction=0.35); repeatable, checked as the file's fields are.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<shared::config::overrides::Override>,
         /// Print one JSON object on stdout.
         #[arg(long)]
         json: bool,
@@ -377,9 +385,10 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Merge { dir, partial, measured } => crate::run_cmd::merge(&dir, partial, measured.as_deref()),
         Command::Status { dir } => crate::run_cmd::status(&dir),
-        Command::Trends { tufts, layers, layer_step, threads, config, json, cases } => {
+        Command::Trends { tufts, layers, layer_step, threads, config, sets, json, cases } => {
             crate::trends_cmd::run(&crate::trends_cmd::Plan {
                 config: config.as_deref(),
+                sets: &sets,
                 tufts,
                 layers,
                 layer_step,
@@ -397,6 +406,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             tuft,
             layer,
             config,
+            sets,
             json,
             snapshot,
             time_limit,
@@ -406,7 +416,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         } => {
             let dump = dump_lcp.map(|dir| crate::case_cmd::DumpArgs { dir, min_n: dump_min_n, limit: dump_limit });
             let args =
-                crate::case_cmd::CaseArgs { config, speed, gauge, tuft, layer, json, snapshot, time_limit, dump };
+                crate::case_cmd::CaseArgs { config, sets, speed, gauge, tuft, layer, json, snapshot, time_limit, dump };
             let plan = crate::case_cmd::plan(args)?;
             crate::case_cmd::run(&plan)
         }

@@ -6,6 +6,7 @@
 use std::path::Path;
 
 use shared::budget::Budget;
+use shared::config::overrides::{self, Override};
 use shared::config::{CaseConfig, Range};
 use shared::tuft::{self, Tuft};
 
@@ -164,10 +165,12 @@ pub fn config_name(config: Option<&Path>) -> String {
 
 /// The configuration in `config`, or the default one; a file that cannot be used is bad input.
 pub fn load_config(config: Option<&Path>) -> anyhow::Result<CaseConfig> {
-    match config {
-        Some(p) => CaseConfig::load(p).map_err(|e| bad(e.to_string())),
-        None => Ok(CaseConfig::default()),
-    }
+    load_config_with(config, &[])
+}
+
+/// [`load_config`] with `--set KEY=VALUE` overrides applied (`shared::config::overrides`).
+pub fn load_config_with(config: Option<&Path>, sets: &[Override]) -> anyhow::Result<CaseConfig> {
+    overrides::load(config, sets).map_err(|e| bad(e.to_string()))
 }
 
 /// Generates tuft τ of a configuration (`source` names it); a tuft the configuration cannot make

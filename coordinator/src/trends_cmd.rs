@@ -8,12 +8,13 @@
 use std::io::Write;
 use std::path::Path;
 
+use shared::config::overrides::Override;
 use shared::config::{CaseConfig, Point};
 use shared::sim::{run_case, CaseResult};
 use shared::tuft::Tuft;
 
 use crate::input::{bad, BadInput};
-use crate::input::{config_name, load_config, make_tuft};
+use crate::input::{config_name, load_config_with, make_tuft};
 
 /// The four points the trends compare.
 pub const POINTS: [Point; 4] =
@@ -122,6 +123,8 @@ fn write_cases(path: &Path, results: &[Case]) -> anyhow::Result<()> {
 pub struct Plan<'a> {
     /// A configuration file; the defaults otherwise.
     pub config: Option<&'a Path>,
+    /// `--set` overrides of it.
+    pub sets: &'a [Override],
     /// Tufts 0..tufts.
     pub tufts: u32,
     /// Layers 1..=layers …
@@ -138,8 +141,8 @@ pub struct Plan<'a> {
 
 /// `tuftsweep trends`.
 pub fn run(plan: &Plan) -> anyhow::Result<()> {
-    let Plan { config, tufts, layers, layer_step, threads, json, cases } = *plan;
-    let cfg = load_config(config)?;
+    let Plan { config, sets, tufts, layers, layer_step, threads, json, cases } = *plan;
+    let cfg = load_config_with(config, sets)?;
     if tufts == 0 || tufts > cfg.tuft.tufts || layers == 0 || layers > cfg.machine.layers {
         return Err(anyhow::Error::new(BadInput).context(format!(
             "--tufts must be 1..={} and --layers 1..={}, found {tufts} and {layers}",

@@ -12,6 +12,7 @@
 mod fidelity;
 mod machine;
 mod material;
+pub mod overrides;
 mod point;
 mod range;
 mod solver;
