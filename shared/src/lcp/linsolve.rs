@@ -82,6 +82,18 @@ enum Factor {
     Sparse(Box<SparseLu>),
 }
 
+impl Factor {
+    /// The factorisation of `kind` for matrices shaped like `m` (a sparse one's symbolic analysis
+    /// is made here).
+    fn new(m: &Matrix, kind: Factorisation) -> Self {
+        match kind {
+            Factorisation::Dense => Factor::Dense(DenseLu::new(m.nrows())),
+            Factorisation::Sparse => Factor::Sparse(Box::new(SparseLu::new(m, false))),
+            Factorisation::SparseSimplicial => Factor::Sparse(Box::new(SparseLu::new(m, true))),
+        }
+    }
+}
+
 /// A relative residual ‖H x − r‖∞ / ‖r‖∞ above this marks the solve failed (near-singular H:
 /// the sparse LU accepts any non-zero pivot, so a bad solve shows only in its residual).
 const RESIDUAL_TOL: Real = 1e-6;
@@ -106,7 +118,7 @@ impl LinSolver {
 
     fn with_reduction(m: &Matrix, kind: Factorisation, reduce: bool) -> Self {
         let n = m.nrows();
-        let factor = (kind == Factorisation::Dense).then(|| Factor::Dense(DenseLu::new(n)));
+        let factor = (kind == Factorisation::Dense).then(|| Factor::new(m, kind));
         let reduction = (reduce && n > reduced::MIN_N).then(|| Box::new(reduced::Reduction::new(n)));
         Self { kind, factor, rhs0: vec![0.0; n], mx: vec![0.0; n], reduction }
     }
@@ -125,16 +137,11 @@ impl LinSolver {
         rhs: &mut [Real],
     ) -> Result<(), Singular> {
         self.rhs0.copy_from_slice(rhs);
-        let n = rhs.len();
         if self.reduction.as_mut().is_some_and(|r| r.applies(a, b)) {
             self.solve_reduced(m, a, b, shift, rhs)?;
         } else {
             let kind = self.kind;
-            match self.factor.get_or_insert_with(|| match kind {
-                Factorisation::Dense => Factor::Dense(DenseLu::new(n)),
-                Factorisation::Sparse => Factor::Sparse(Box::new(SparseLu::new(m, false))),
-                Factorisation::SparseSimplicial => Factor::Sparse(Box::new(SparseLu::new(m, true))),
-            }) {
+            match self.factor.get_or_insert_with(|| Factor::new(m, kind)) {
                 Factor::Dense(d) => d.solve(m, a, b, shift, rhs),
                 Factor::Sparse(s) => s.solve(m, a, b, shift, rhs),
             }?;

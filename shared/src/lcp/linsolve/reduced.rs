@@ -8,7 +8,7 @@
 //! The dense path factorises `H_RR` in the leading block of its own buffers and allocates nothing;
 //! the sparse path builds `M_RR` and its solver when the set of fixed rows changes.
 
-use super::{choose, Factor, Factorisation, LinSolver, Singular, DENSE_MAX_N};
+use super::{choose, Factor, LinSolver, Singular, DENSE_MAX_N};
 use crate::lcp::matrix::{CscMatrix, Matrix};
 use crate::lcp::Real;
 
@@ -100,7 +100,7 @@ impl LinSolver {
         shift: Real,
         rhs: &mut [Real],
     ) -> Result<(), Singular> {
-        let Self { kind, factor, rhs0, mx, reduction } = self;
+        let Self { factor, rhs0, mx, reduction, .. } = self;
         let r = reduction.as_mut().unwrap_or_else(|| unreachable!("called only when a reduction applies"));
         r.keep.clear();
         for i in 0..rhs.len() {
@@ -119,8 +119,9 @@ impl LinSolver {
         m.mul_acc(rhs, mx);
         r.rr.clear();
         r.rr.extend(r.keep.iter().map(|&i| rhs0[i] - b[i] * mx[i]));
-        match (*kind, factor) {
-            (Factorisation::Dense, Some(Factor::Dense(d))) => {
+        // A dense solver's factor is made with it; a sparse one's is not used here.
+        match factor {
+            Some(Factor::Dense(d)) => {
                 d.solve_kept(m, (a, b, shift), (&r.keep, &r.slot), &mut r.rr)?;
             }
             _ => {
