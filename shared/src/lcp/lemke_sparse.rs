@@ -114,6 +114,13 @@ impl<'a> Basis<'a> {
         true
     }
 
+    /// Factorises the basis afresh and solves x = B⁻¹ q again (no etas' rounding left in either);
+    /// false if it is singular.
+    fn refresh(&mut self, x: &mut [Real]) -> bool {
+        x.copy_from_slice(&self.lcp.q);
+        self.factorise() && self.solve(x)
+    }
+
     /// x ← B⁻¹ x; false if the factorisation is missing or the answer not finite.
     fn solve(&mut self, x: &mut [Real]) -> bool {
         let (Some(symbolic), Some(_)) = (&self.symbolic, &self.pattern) else { return false };
@@ -164,7 +171,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
         return outcome(Termination::Converged, 0, 0, &basis, &x);
     }
     let mut factorisations = 1;
-    if !basis.factorise() || !basis.solve(&mut x) {
+    if !basis.refresh(&mut x) {
         return outcome(Termination::Singular, 0, factorisations, &basis, &vec![0.0; n]);
     }
     // z₀ enters with column −d = −1 (B = I) and rises to max(−q_i): the most negative q_i leaves.
@@ -210,8 +217,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
             // cannot make one.
             fresh = true;
             factorisations += 1;
-            x.copy_from_slice(&lcp.q);
-            if !basis.factorise() || !basis.solve(&mut x) {
+            if !basis.refresh(&mut x) {
                 return outcome(Termination::Singular, pivots, factorisations, &basis, &x);
             }
         };
@@ -232,8 +238,7 @@ pub fn solve(lcp: &Lcp, p: &LemkeParams) -> SparseLemkeOutcome {
         leaving = pivot(&mut basis, &mut x, &c, r, entering);
         if basis.etas.len() >= REFACTOR {
             factorisations += 1;
-            x.copy_from_slice(&lcp.q);
-            if !basis.factorise() || !basis.solve(&mut x) {
+            if !basis.refresh(&mut x) {
                 return outcome(Termination::Singular, pivots, factorisations, &basis, &x);
             }
         }
