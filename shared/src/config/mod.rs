@@ -101,9 +101,7 @@ impl CaseConfig {
 
     /// Reads (at most [`MAX_FILE_BYTES`]) and validates a TOML file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = crate::files::read_text(path, MAX_FILE_BYTES)
-            .map_err(|e| ConfigError::Io { file: path.to_path_buf(), message: e.to_string() })?;
-        Self::from_toml_str(&text, path)
+        Self::from_toml_str(&read(path)?, path)
     }
 
     /// Checks every range; the first violation is returned, naming its field.
@@ -114,6 +112,12 @@ impl CaseConfig {
         solver::validate(&self.solver)?;
         self.fidelity.validate()
     }
+}
+
+/// A configuration file's text (at most [`MAX_FILE_BYTES`]).
+fn read(path: &Path) -> Result<String, ConfigError> {
+    crate::files::read_text(path, MAX_FILE_BYTES)
+        .map_err(|e| ConfigError::Io { file: path.to_path_buf(), message: e.to_string() })
 }
 
 /// A section's numeric fields: each one's range and how to read it (`None`: an optional field

@@ -4,7 +4,7 @@
 //! TOML value. The override is set in the configuration's TOML before it is read, so an unknown
 //! key, a value of the wrong type and a value out of its range are refused as a file's would be.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use super::{CaseConfig, ConfigError};
@@ -41,46 +41,42 @@ impl FromStr for Override {
     }
 }
 
-/// The configuration of `path` (the defaults when `None`) with each override set.
+/// The configuration of `path` (the defaults when `None`) with each override set; with none, the
+/// file is read as it always is.
 pub fn load(path: Option<&Path>, overrides: &[Override]) -> Result<CaseConfig, ConfigError> {
-    match path {
-        Some(p) => {
-            let text = crate::files::read_text(p, super::MAX_FILE_BYTES)
-                .map_err(|e| ConfigError::Io { file: p.to_path_buf(), message: e.to_string() })?;
-            apply(&text, p, overrides)
-        }
-        None if overrides.is_empty() => Ok(CaseConfig::default()),
-        None => apply("", Path::new("the defaults"), overrides),
+    match (path, overrides.is_empty()) {
+        (Some(p), true) => CaseConfig::load(p),
+        (None, true) => Ok(CaseConfig::default()),
+        (Some(p), false) => apply(&super::read(p)?, p, overrides),
+        (None, false) => apply("", Path::new("the defaults"), overrides),
     }
 }
 
 /// A configuration with each override set (the last one wins), read and validated as one file:
-/// `base` is its TOML (empty for the defaults), `file` names it in messages.
+/// `base` is its TOML (empty for the defaults), `file` names it in messages. The base is checked
+/// as it stands first, so that its own faults are reported at its own lines; what is wrong after
+/// the overrides are set is reported as the overrides'.
 pub fn apply(base: &str, file: &Path, overrides: &[Override]) -> Result<CaseConfig, ConfigError> {
-    let mut doc: toml::Table =
-        toml::from_str(base).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string() })?;
+    let as_is = CaseConfig::from_toml_str(base, file)?;
+    if overrides.is_empty() {
+        return Ok(as_is);
+    }
+    let sets: Vec<&str> = overrides.iter().map(|o| o.text.as_str()).collect();
+    let label = PathBuf::from(format!("{} with --set {}", file.display(), sets.join(" --set ")));
+    let parse = |message: String| ConfigError::Parse { file: label.clone(), message };
+    let mut doc: toml::Table = toml::from_str(base).map_err(|e| parse(e.to_string()))?;
     for o in overrides {
-        let named = || Path::new("--set").join(&o.text);
         let mut parts: Vec<&str> = o.key.split('.').collect();
         let leaf = parts.pop().unwrap_or_default();
         let mut table = &mut doc;
         for part in parts {
             let entry = table.entry(part).or_insert_with(|| toml::Value::Table(toml::Table::new()));
-            table = entry.as_table_mut().ok_or_else(|| ConfigError::Parse {
-                file: named(),
-                message: format!("{part} is a value in {}, not a section", file.display()),
-            })?;
+            table =
+                entry.as_table_mut().ok_or_else(|| parse(format!("{}: {part} is a value, not a section", o.text)))?;
         }
         table.insert(leaf.to_owned(), o.value.clone());
     }
-    let text =
-        toml::to_string(&doc).map_err(|e| ConfigError::Parse { file: file.to_path_buf(), message: e.to_string() })?;
-    let label = if overrides.is_empty() {
-        file.to_path_buf()
-    } else {
-        let sets: Vec<&str> = overrides.iter().map(|o| o.text.as_str()).collect();
-        Path::new(&format!("{} with --set {}", file.display(), sets.join(" --set "))).to_path_buf()
-    };
+    let text = toml::to_string(&doc).map_err(|e| parse(e.to_string()))?;
     CaseConfig::from_toml_str(&text, &label)
 }
 
@@ -127,6 +123,11 @@ mod tests {
         assert!(range.contains("material.friction") && range.contains("--set"), "{range}");
         let kind = apply("", Path::new("defaults"), &[set("tuft.kappa=\"high\"")]).unwrap_err().to_string();
         assert!(kind.contains("kappa"), "{kind}");
+        // A fault of the file itself is reported at its own line, not at the rewritten text's.
+        let own = apply("# a comment\n\n[tuft]\nkappa = \"high\"\n", Path::new("a.toml"), &[set("tuft.fibres=24")])
+            .unwrap_err()
+            .to_string();
+        assert!(own.starts_with("a.toml: ") && own.contains("line 4"), "{own}");
         let not_section =
             apply("[tuft]\nkappa = 3.0\n", Path::new("a.toml"), &[set("tuft.kappa.x=1")]).unwrap_err().to_string();
         assert!(not_section.contains("kappa") && not_section.contains("not a section"), "{not_section}");
