@@ -49,6 +49,11 @@ pub fn run(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyho
     if cleaned > 0 {
         tracing::info!(nodes = cleaned, "removed the iceoryx2 resources of dead processes of this run");
     }
+    // The folder's lock says no other coordinator runs this run.
+    let files = shared::protocol::remove_orphaned_run_files(&run);
+    if files > 0 {
+        tracing::info!(files, "removed the iceoryx2 files a killed coordinator of this run left");
+    }
     let limits = Limits::for_workers(opts.workers);
     let node = create_node(&config, "coordinator")?;
     let cases = open_cases(&node, &run, &limits)?;

@@ -22,8 +22,8 @@ mod wire;
 
 pub use services::{
     alive_node_names, create_node, event_service, open_cases, open_cases_client, open_event, open_with_retry,
-    remove_run_leftovers, remove_stale_nodes, requests_event_name, run_config, worker_event_name, CaseService, Event,
-    Ipc, Limits, ProtocolError, RunId,
+    remove_orphaned_run_files, remove_run_leftovers, remove_stale_nodes, requests_event_name, run_config,
+    worker_event_name, CaseService, Event, Ipc, Limits, ProtocolError, RunId,
 };
 pub use wire::{
     CaseTask, CoordinatorResponse, OutcomeBatch, RejectReason, RequestKind, ResponseKind, TaskBatch, WorkerRequest,

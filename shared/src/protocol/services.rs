@@ -267,6 +267,35 @@ pub fn remove_run_leftovers(run: &RunId) -> usize {
     {
         return 0;
     }
+    remove_prefixed(run, &config)
+}
+
+/// Removes the files a coordinator killed while it created a service left behind: the service's
+/// pieces, which no node owns, make opening it fail with `HangsInCreation` (iceoryx2 #1584; seen
+/// when a study was killed as an evaluation began). Only for a coordinator that holds its run
+/// folder's lock, before it creates anything: no other coordinator of the run exists then, and
+/// nothing is removed while a node of the run is alive or being created (a worker of the killed
+/// one that has not died yet). The dead nodes' own files are left to iceoryx2. Returns how many
+/// files were removed.
+pub fn remove_orphaned_run_files(run: &RunId) -> usize {
+    let Ok(config) = run_config(run) else { return 0 };
+    let mut live = 0;
+    if Node::<Ipc>::list(&config, |state| {
+        if matches!(state, NodeState::Alive(_) | NodeState::Undefined(_)) {
+            live += 1;
+        }
+        CallbackProgression::Continue
+    })
+    .is_err()
+        || live > 0
+    {
+        return 0;
+    }
+    remove_prefixed(run, &config)
+}
+
+/// Removes every file with the run's prefix in `/dev/shm` and in iceoryx2's service folder.
+fn remove_prefixed(run: &RunId, config: &Config) -> usize {
     let prefix = format!("{}_", run.as_str());
     let service_dir = config.global.service_dir().to_string();
     [std::path::Path::new("/dev/shm"), std::path::Path::new(&service_dir)]
