@@ -10,4 +10,5 @@ mod fuzz_cli;
 mod hostile_cli;
 mod lcp_cli;
 mod slurm_cli;
+mod study_cli;
 mod sweep_cli;

@@ -148,6 +148,11 @@ enum Command {
         #[arg(long)]
         cases: Option<PathBuf>,
     },
+    /// Studies of the model: which inputs move W (sensitivity).
+    Study {
+        #[command(subcommand)]
+        command: StudyCommand,
+    },
     /// Benchmarks of the simulation.
     Bench {
         #[command(subcommand)]
@@ -319,6 +324,58 @@ enum LcpCommand {
     },
 }
 
+/// `tuftsweep study`'s commands.
+#[derive(Subcommand, Debug)]
+enum StudyCommand {
+    /// W's response to each input at a low and a high value around the base (one at a time), or
+    /// Morris's screening (--morris R), on the same tufts and layers at every value; each
+    /// evaluation a sweep journalled under --out/evals, so the same command resumes.
+    Sensitivity {
+        /// The base sweep (TOML): its configuration, and its points without --points; the
+        /// embedded default otherwise.
+        sweep: Option<PathBuf>,
+        /// The study's folder.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// The inputs, comma-separated (mu, kappa, fibres, box, K, grip, lx_slope, bend, gap,
+        /// tooth_spacing, tip_radius, or their configuration keys) [default: all].
+        #[arg(long, value_delimiter = ',')]
+        params: Vec<String>,
+        /// An input's low and high value instead of its default range, NAME=LO,HI; repeatable.
+        #[arg(long = "range", value_name = "NAME=LO,HI")]
+        ranges: Vec<crate::study::RangeArg>,
+        /// Cases a point at least: whole tufts of all the sweep's layers (100 = tufts 0 and 1)
+        /// [default: 100, or every case of a smaller sweep].
+        #[arg(long)]
+        cases: Option<u32>,
+        /// The points, SPEED/GAUGE comma-separated (e.g. 500/8,900/8,700/16) [default: the
+        /// sweep's].
+        #[arg(long, value_delimiter = ',', value_parser = crate::study::parse_point)]
+        points: Vec<shared::config::Point>,
+        /// Morris screening with this many trajectories instead of one at a time.
+        #[arg(long, value_parser = clap::value_parser!(u32).range(2..=1000))]
+        morris: Option<u32>,
+        /// The seed of Morris's trajectories.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Worker processes [default: the number of cores].
+        #[arg(long, value_parser = input::workers)]
+        workers: Option<usize>,
+        /// Print the plan, each evaluation's state and the cost; run nothing, write nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Run evaluation I only (0-based; what each task of --out/slurm-array.sh runs).
+        #[arg(long)]
+        eval: Option<usize>,
+        /// Retries of a failed case before it is recorded as failed.
+        #[arg(long, default_value_t = 2, value_parser = input::max_retries)]
+        max_retries: u32,
+        /// Each case's time limit, minutes.
+        #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
+        lease_minutes: f64,
+    },
+}
+
 /// The `--method` values.
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum MethodArg {
@@ -397,6 +454,38 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 cases: cases.as_deref(),
             })
         }
+        Command::Study {
+            command:
+                StudyCommand::Sensitivity {
+                    sweep,
+                    out,
+                    params,
+                    ranges,
+                    cases,
+                    points,
+                    morris,
+                    seed,
+                    workers,
+                    dry_run,
+                    eval,
+                    max_retries,
+                    lease_minutes,
+                },
+        } => crate::study::sensitivity(&crate::study::StudyArgs {
+            sweep,
+            out,
+            params,
+            ranges,
+            cases,
+            points,
+            morris,
+            seed,
+            workers,
+            dry_run,
+            eval,
+            max_retries,
+            lease_minutes,
+        }),
         Command::Compare { a, against, within } => {
             crate::compare_cmd::run(&crate::compare_cmd::Plan { a, b: against, within })
         }

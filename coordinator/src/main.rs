@@ -15,6 +15,7 @@ mod report;
 mod run_cmd;
 mod slurm_cmd;
 mod snapshot;
+mod study;
 mod trends_cmd;
 
 fn main() -> std::process::ExitCode {

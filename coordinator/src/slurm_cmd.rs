@@ -48,7 +48,7 @@ pub struct SlurmArgs {
 }
 
 /// `path` quoted for bash: in single quotes, a quote inside written `'\''`.
-fn quoted(path: &Path) -> String {
+pub(crate) fn quoted(path: &Path) -> String {
     format!("'{}'", path.to_string_lossy().replace('\'', r"'\''"))
 }
 

@@ -1,0 +1,153 @@
+//! A study's evaluations as sweeps: each is the base sweep's configuration with its inputs set, at
+//! the study's points, written as `DIR/evals/NAME.toml` and run by the coordinator into its own
+//! run folder `DIR/evals/NAME/` as `tuftsweep run` would (journalled, so a stopped study resumes
+//! where it stood, and `tuftsweep status DIR/evals/NAME` reads it). A complete folder is not run
+//! again.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use shared::config::overrides::{apply, Override};
+use shared::config::Point;
+use shared::sweep::{RunDir, SeriesSpec, SweepSpec};
+
+use super::design::Evaluation;
+use super::inputs::Ranged;
+use crate::input::bad;
+use crate::run_cmd::{self, RunArgs};
+
+/// The folder of the evaluations, in a study's folder.
+pub const EVALS_DIR: &str = "evals";
+
+/// A case of a study, the same at every evaluation: (point index in the study, tuft, layer).
+pub type CaseId = (usize, u32, u32);
+
+/// What one case of one evaluation gave.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Outcome {
+    /// W, % (NaN when failed).
+    pub w: f64,
+    /// Whether the teeth carded it.
+    pub carded: bool,
+    /// Done (not failed).
+    pub done: bool,
+    /// Its wall time, s (one core).
+    pub seconds: f64,
+}
+
+/// The sweep of evaluation `e`: the base configuration with `e`'s inputs set, each study point a
+/// series of one point (named `SPEEDrpm-GAUGEthou`).
+pub fn sweep_of(base: &SweepSpec, inputs: &[Ranged], e: &Evaluation, points: &[Point]) -> anyhow::Result<SweepSpec> {
+    let sets: Vec<Override> = e.values.iter().flat_map(|&(i, v)| inputs[i].input.overrides(v, &base.config)).collect();
+    let text = toml::to_string(&base.config)?;
+    let config = apply(&text, Path::new("the study's base configuration"), &sets)
+        .map_err(|err| bad(format!("evaluation {}: {err}", e.name)))?;
+    let series = points
+        .iter()
+        .map(|p| SeriesSpec {
+            name: format!("{}rpm-{}thou", p.speed_rpm, p.gauge_thou),
+            speed_rpm: vec![p.speed_rpm],
+            gauge_thou: vec![p.gauge_thou],
+        })
+        .collect();
+    let spec = SweepSpec { config, series, grid: None };
+    spec.validate(Path::new(&e.name)).map_err(|err| bad(format!("evaluation {}: {err}", e.name)))?;
+    Ok(spec)
+}
+
+/// How the evaluations run.
+#[derive(Clone, Debug)]
+pub struct RunOpts {
+    /// Worker processes.
+    pub workers: usize,
+    /// Tufts 0..N of every point.
+    pub tufts: u32,
+    /// Retries of a failed case.
+    pub max_retries: u32,
+    /// Each case's time limit, minutes.
+    pub lease_minutes: f64,
+}
+
+/// The sweep file and the run folder of evaluation `name` in the study folder `dir`.
+pub fn paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
+    let evals = dir.join(EVALS_DIR);
+    (evals.join(format!("{name}.toml")), evals.join(name))
+}
+
+/// Cases of the study's tufts (0..`tufts`) journalled in the run folder `out` (0 when it is not
+/// one yet). A study grown to more cases keeps the cases it has; one shrunk reads only its own.
+pub fn progress(out: &Path, tufts: u32) -> anyhow::Result<usize> {
+    if !out.exists() {
+        return Ok(0);
+    }
+    match RunDir::open(out) {
+        Ok(run) => Ok(run.finished()?.values().filter(|r| r.tuft < tufts).count()),
+        Err(_) => Ok(0),
+    }
+}
+
+/// Runs evaluation `name` (its sweep `spec`, `total` cases) in the study folder `dir`, resuming
+/// its journal; a complete folder is left as it is. A case that failed after its retries stays
+/// failed (the study leaves it out and counts it); anything else that stops the run stops the
+/// study.
+pub fn run(dir: &Path, name: &str, spec: &SweepSpec, total: usize, opts: &RunOpts) -> anyhow::Result<()> {
+    let (file, out) = paths(dir, name);
+    if progress(&out, opts.tufts)? == total {
+        tracing::info!(evaluation = name, cases = total, "evaluation already complete");
+        return Ok(());
+    }
+    std::fs::create_dir_all(dir.join(EVALS_DIR))
+        .with_context(|| format!("creating {}", dir.join(EVALS_DIR).display()))?;
+    shared::files::write_atomic(&file, spec.to_toml().as_bytes())
+        .with_context(|| format!("writing {}", file.display()))?;
+    let args = RunArgs {
+        sweep: Some(file),
+        out: Some(out.clone()),
+        workers: Some(opts.workers),
+        tufts: Some(opts.tufts),
+        layers: None,
+        dry_run: false,
+        measured: None,
+        max_retries: opts.max_retries,
+        lease_minutes: opts.lease_minutes,
+        shard: None,
+    };
+    tracing::info!(evaluation = name, out = %out.display(), "evaluation");
+    match run_cmd::run(&run_cmd::plan(&args)?) {
+        Ok(()) => Ok(()),
+        Err(e) => match progress(&out, opts.tufts)? {
+            done if done == total => {
+                tracing::warn!(evaluation = name, error = %e, "evaluation complete with failed cases: the study leaves them out");
+                Ok(())
+            }
+            _ => Err(e.context(format!("evaluation {name} did not finish; the same command again resumes the study"))),
+        },
+    }
+}
+
+/// The outcomes of evaluation `name`'s journal, by case (its points mapped to the study's).
+pub fn outcomes(
+    dir: &Path,
+    name: &str,
+    spec: &SweepSpec,
+    opts: &RunOpts,
+    points: &[Point],
+) -> anyhow::Result<BTreeMap<CaseId, Outcome>> {
+    let (_, out) = paths(dir, name);
+    let plan = spec.plan(Some(opts.tufts), None).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
+    let run = RunDir::open(&out).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
+    let mut map = BTreeMap::new();
+    for r in run.finished()?.values().filter(|r| r.tuft < opts.tufts) {
+        let at = plan.points.get(r.point as usize).map(|p| p.at);
+        let Some(index) = at.and_then(|at| points.iter().position(|p| *p == at)) else {
+            anyhow::bail!("{}: a case at point {} that the study does not have", out.display(), r.point);
+        };
+        let s = &r.summary;
+        map.insert(
+            (index, r.tuft, r.layer),
+            Outcome { w: s.w_percent, carded: s.carded, done: s.is_done(), seconds: s.seconds },
+        );
+    }
+    Ok(map)
+}

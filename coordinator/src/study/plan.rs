@@ -1,0 +1,460 @@
+//! A study's arguments, checked into its plan before anything is written: the inputs and their
+//! ranges, the points, the cases, the evaluations (each a sweep); its manifest `study.toml`, its
+//! progress and the cost estimate.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use serde::Serialize;
+use shared::config::{Point, GAUGE_RANGE, SPEED_RANGE};
+use shared::sweep::SweepSpec;
+
+use super::design::{self, Evaluation, Trajectory};
+use super::evals::{self, CaseId, Outcome, RunOpts};
+use super::inputs::{ranged, RangeArg, Ranged};
+use crate::input::bad;
+
+/// The study's plan file in its folder.
+pub const MANIFEST: &str = "study.toml";
+/// The Slurm array script in its folder: one evaluation a task.
+pub const SLURM_SCRIPT: &str = "slurm-array.sh";
+
+/// Cases a point without `--cases`: the probes put the per-case SD of ΔW at 7–16 pp, so 100
+/// cases (about 80 carded) resolve an effect of about 3 pp (docs/notes/2026-12-24-study-cost.md).
+pub const DEFAULT_CASES: u32 = 100;
+
+/// The lines of `study.toml` that give the study's size, not its identity.
+const SIZE_KEYS: [&str; 2] = ["cases_per_point =", "tufts ="];
+
+/// Seconds of one core a case takes when the study has measured none yet: the paper's sweep,
+/// 3 h 23 min for its 4500 cases on two cores (BENCHMARKS' "The paper's sweep").
+pub const DEFAULT_CASE_SECONDS: f64 = 5.4;
+
+/// A study that would take longer than this here says so before it starts, s.
+const LONG_STUDY_SECONDS: f64 = 3.0 * 3600.0;
+
+/// `tuftsweep study sensitivity`'s raw arguments.
+#[derive(Clone, Debug)]
+pub struct StudyArgs {
+    /// The base sweep (its configuration; its points when `points` is empty).
+    pub sweep: Option<PathBuf>,
+    /// The study's folder.
+    pub out: Option<PathBuf>,
+    /// The inputs (every one when empty).
+    pub params: Vec<String>,
+    /// Ranges given instead of the defaults.
+    pub ranges: Vec<RangeArg>,
+    /// Cases a point at least (whole tufts of all layers); [`DEFAULT_CASES`] or all when absent.
+    pub cases: Option<u32>,
+    /// The points (the sweep's when empty).
+    pub points: Vec<Point>,
+    /// Morris trajectories (screening) instead of one at a time.
+    pub morris: Option<u32>,
+    /// The seed of Morris's trajectories.
+    pub seed: u64,
+    /// Worker processes.
+    pub workers: Option<usize>,
+    /// Print the plan and its cost, run nothing.
+    pub dry_run: bool,
+    /// Run only this evaluation (0-based).
+    pub eval: Option<usize>,
+    /// Retries of a failed case.
+    pub max_retries: u32,
+    /// Each case's time limit, minutes.
+    pub lease_minutes: f64,
+}
+
+/// `SPEED/GAUGE` (`500/8`), for `--points`.
+pub fn parse_point(s: &str) -> Result<Point, String> {
+    let expected = "expected SPEED/GAUGE in rpm and thou (e.g. 500/8)";
+    let (a, b) = s.split_once('/').ok_or_else(|| format!("{s:?}: {expected}"))?;
+    let num = |t: &str| t.trim().parse::<f64>().ok();
+    let (Some(speed_rpm), Some(gauge_thou)) = (num(a), num(b)) else {
+        return Err(format!("{s:?}: {expected}"));
+    };
+    if !SPEED_RANGE.contains(speed_rpm) {
+        return Err(format!("{s:?}: the speed, expected {}", SPEED_RANGE.expected()));
+    }
+    if !GAUGE_RANGE.contains(gauge_thou) {
+        return Err(format!("{s:?}: the gauge, expected {}", GAUGE_RANGE.expected()));
+    }
+    Ok(Point { speed_rpm, gauge_thou })
+}
+
+/// What the study does instead of one at a time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Design {
+    /// The base and each input at its low and high value.
+    OneAtATime,
+    /// Morris's trajectories, seeded.
+    Morris {
+        /// The trajectories.
+        trajectories: Vec<Trajectory>,
+        /// Their seed.
+        seed: u64,
+    },
+}
+
+/// A checked study.
+#[derive(Clone, Debug)]
+pub struct Study {
+    /// Its folder.
+    pub out: PathBuf,
+    /// The base sweep's name, for the report.
+    pub title: String,
+    /// A hash of the base configuration (as TOML), for the manifest.
+    pub base_hash: u64,
+    /// The inputs with their ranges.
+    pub inputs: Vec<Ranged>,
+    /// The points.
+    pub points: Vec<Point>,
+    /// Tufts 0..N at every point, all layers.
+    pub tufts: u32,
+    /// Layers a tuft.
+    pub layers: u32,
+    /// One at a time or Morris.
+    pub design: Design,
+    /// Every evaluation with its sweep.
+    pub evaluations: Vec<(Evaluation, SweepSpec)>,
+    /// How each evaluation runs.
+    pub opts: RunOpts,
+}
+
+/// Reads and checks everything; nothing is written.
+pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
+    let (base, _, title) = crate::run_cmd::load_sweep(a.sweep.as_deref())?;
+    let out = match (&a.out, a.dry_run) {
+        (Some(o), _) => o.clone(),
+        (None, true) => PathBuf::new(),
+        (None, false) => return Err(bad("--out: the study's folder is required (except with --dry-run)".to_owned())),
+    };
+    let inputs = ranged(&a.params, &a.ranges, &base.config).map_err(bad)?;
+    let points = if a.points.is_empty() {
+        base.plan(Some(1), Some(1)).map_err(|e| bad(e.to_string()))?.points.iter().map(|p| p.at).collect()
+    } else {
+        let mut seen: Vec<Point> = Vec::new();
+        for p in &a.points {
+            if seen.contains(p) {
+                return Err(bad(format!("--points: {}/{} is given twice", p.speed_rpm, p.gauge_thou)));
+            }
+            seen.push(*p);
+        }
+        seen
+    };
+    let layers = base.config.machine.layers;
+    let most = base.config.tuft.tufts * layers;
+    let cases = a.cases.unwrap_or(DEFAULT_CASES.min(most));
+    if cases == 0 || cases > most {
+        return Err(bad(format!(
+            "--cases {cases}: expected 1 ..= {most} cases a point (the sweep's {} tufts × {layers} layers)",
+            base.config.tuft.tufts
+        )));
+    }
+    let tufts = cases.div_ceil(layers);
+    let design = match a.morris {
+        None => Design::OneAtATime,
+        Some(r) => Design::Morris { trajectories: design::morris(inputs.len(), r, a.seed), seed: a.seed },
+    };
+    let list = match &design {
+        Design::OneAtATime => design::one_at_a_time(&inputs),
+        Design::Morris { trajectories, .. } => design::morris_evaluations(&inputs, trajectories),
+    };
+    let evaluations = list
+        .into_iter()
+        .map(|e| evals::sweep_of(&base, &inputs, &e, &points).map(|s| (e, s)))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    if let Some(i) = a.eval {
+        if i >= evaluations.len() {
+            return Err(bad(format!("--eval {i}: the study has evaluations 0 ..= {}", evaluations.len() - 1)));
+        }
+    }
+    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let opts = RunOpts { workers, tufts, max_retries: a.max_retries, lease_minutes: a.lease_minutes };
+    let base_hash = shared::sweep::fnv1a64(toml::to_string(&base.config)?.as_bytes());
+    let study = Study { out, title, base_hash, inputs, points, tufts, layers, design, evaluations, opts };
+    if !a.dry_run || a.out.is_some() {
+        study.check_manifest()?;
+    }
+    Ok(study)
+}
+
+/// `study.toml`: what the study is, so that the same command finds it again.
+#[derive(Serialize)]
+struct Manifest<'a> {
+    design: &'a str,
+    morris_seed: Option<u64>,
+    base: String,
+    cases_per_point: u32,
+    tufts: u32,
+    layers: u32,
+    points: Vec<String>,
+    inputs: Vec<ManifestInput>,
+    evaluations: Vec<ManifestEval>,
+}
+
+#[derive(Serialize)]
+struct ManifestInput {
+    name: String,
+    key: String,
+    base: f64,
+    low: f64,
+    high: f64,
+}
+
+#[derive(Serialize)]
+struct ManifestEval {
+    name: String,
+    values: BTreeMap<String, f64>,
+}
+
+impl Study {
+    /// Cases a point.
+    pub fn cases_per_point(&self) -> u32 {
+        self.tufts * self.layers
+    }
+
+    /// Cases of one evaluation.
+    pub fn cases_per_eval(&self) -> usize {
+        self.cases_per_point() as usize * self.points.len()
+    }
+
+    fn manifest_text(&self) -> String {
+        let m = Manifest {
+            design: match self.design {
+                Design::OneAtATime => "one-at-a-time",
+                Design::Morris { .. } => "morris",
+            },
+            morris_seed: match self.design {
+                Design::Morris { seed, .. } => Some(seed),
+                Design::OneAtATime => None,
+            },
+            base: format!("{:016x}", self.base_hash),
+            cases_per_point: self.cases_per_point(),
+            tufts: self.tufts,
+            layers: self.layers,
+            points: self.points.iter().map(|p| format!("{}/{}", p.speed_rpm, p.gauge_thou)).collect(),
+            inputs: self
+                .inputs
+                .iter()
+                .map(|r| ManifestInput {
+                    name: r.input.name.into(),
+                    key: r.input.key.into(),
+                    base: r.base,
+                    low: r.low,
+                    high: r.high,
+                })
+                .collect(),
+            evaluations: self
+                .evaluations
+                .iter()
+                .map(|(e, _)| ManifestEval {
+                    name: e.name.clone(),
+                    values: e.values.iter().map(|&(i, v)| (self.inputs[i].input.name.to_owned(), v)).collect(),
+                })
+                .collect(),
+        };
+        let head = "# A tuftsweep study: the same command with the same --out resumes it; written by the study.\n";
+        format!("{head}{}", toml::to_string(&m).unwrap_or_else(|e| unreachable!("a study manifest serialises: {e}")))
+    }
+
+    /// Refuses a folder that holds another study (its `study.toml` differs), naming the first line
+    /// that differs.
+    fn check_manifest(&self) -> anyhow::Result<()> {
+        let path = self.out.join(MANIFEST);
+        let Ok(old) = std::fs::read_to_string(&path) else {
+            return Ok(());
+        };
+        let new = self.manifest_text();
+        // The study's size is not its identity: the same study with more cases a point keeps the
+        // cases it has and runs the rest.
+        let identity = |t: &str| -> Vec<String> {
+            t.lines().filter(|l| !SIZE_KEYS.iter().any(|k| l.starts_with(k))).map(str::to_owned).collect()
+        };
+        let (old_id, new_id) = (identity(&old), identity(&new));
+        if old_id == new_id {
+            return Ok(());
+        }
+        let (was, now) = old_id
+            .iter()
+            .map(String::as_str)
+            .chain(std::iter::repeat("(nothing)"))
+            .zip(new_id.iter().map(String::as_str).chain(std::iter::repeat("(nothing)")))
+            .find(|(a, b)| a != b)
+            .unwrap_or_default();
+        Err(bad(format!(
+            "--out {}: it holds another study: its {} has {was:?} where this study has {now:?}; give another folder",
+            self.out.display(),
+            path.display()
+        )))
+    }
+
+    /// Writes `study.toml`.
+    pub fn write_manifest(&self) -> anyhow::Result<()> {
+        let path = self.out.join(MANIFEST);
+        shared::files::write_atomic(&path, self.manifest_text().as_bytes())
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// Writes `slurm-array.sh`: this command, with `--eval $SLURM_ARRAY_TASK_ID`, one evaluation a
+    /// task.
+    pub fn write_slurm_script(&self) -> anyhow::Result<()> {
+        let path = self.out.join(SLURM_SCRIPT);
+        let args: Vec<String> = std::env::args().collect();
+        let mut cmd: Vec<String> = Vec::new();
+        let mut skip = false;
+        for (i, a) in args.iter().enumerate() {
+            if skip {
+                skip = false;
+                continue;
+            }
+            if a == "--eval" {
+                skip = true;
+                continue;
+            }
+            if a.starts_with("--eval=") || a == "--dry-run" {
+                continue;
+            }
+            let a =
+                if i == 0 { std::env::current_exe().map_or(a.clone(), |p| p.display().to_string()) } else { a.clone() };
+            cmd.push(crate::slurm_cmd::quoted(Path::new(&a)));
+        }
+        let cwd = std::env::current_dir().context("the current folder")?;
+        let mut s = String::from("#!/bin/bash\n");
+        let _ = writeln!(s, "#SBATCH --job-name=tuftsweep-study");
+        let _ = writeln!(s, "#SBATCH --array=0-{}", self.evaluations.len() - 1);
+        let _ = writeln!(s, "#SBATCH --cpus-per-task={}", self.opts.workers);
+        let _ = writeln!(s, "#SBATCH --requeue");
+        let _ = writeln!(s, "# One evaluation a task; then the same command without --eval writes the results.");
+        let _ = writeln!(s, "cd {} || exit 1", crate::slurm_cmd::quoted(&cwd));
+        let _ = writeln!(s, "exec {} --eval \"$SLURM_ARRAY_TASK_ID\"", cmd.join(" "));
+        shared::files::write_atomic(&path, s.as_bytes()).with_context(|| format!("writing {}", path.display()))
+    }
+
+    /// Each evaluation's (journalled, planned) cases.
+    pub fn progress(&self) -> anyhow::Result<Vec<(usize, usize)>> {
+        let total = self.cases_per_eval();
+        if self.out.as_os_str().is_empty() {
+            return Ok(vec![(0, total); self.evaluations.len()]);
+        }
+        self.evaluations
+            .iter()
+            .map(|(e, _)| Ok((evals::progress(&evals::paths(&self.out, &e.name).1, self.tufts)?, total)))
+            .collect()
+    }
+
+    /// Seconds of one core a case, from the journals so far (the default without any), and
+    /// whether it was measured.
+    fn case_seconds(&self, progress: &[(usize, usize)]) -> (f64, bool) {
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for ((e, spec), &(done, _)) in self.evaluations.iter().zip(progress) {
+            if done == 0 {
+                continue;
+            }
+            if let Ok(map) = evals::outcomes(&self.out, &e.name, spec, &self.opts, &self.points) {
+                for o in map.values().filter(|o| o.done) {
+                    sum += o.seconds;
+                    n += 1;
+                }
+            }
+        }
+        if n == 0 {
+            (DEFAULT_CASE_SECONDS, false)
+        } else {
+            (sum / n as f64, true)
+        }
+    }
+
+    /// (cases in all, cases journalled, the estimated wall time left in seconds, its basis).
+    fn estimate(&self, progress: &[(usize, usize)]) -> (usize, usize, f64, String) {
+        let total = self.evaluations.len() * self.cases_per_eval();
+        let done: usize = progress.iter().map(|p| p.0).sum();
+        let (per_case, measured) = self.case_seconds(progress);
+        let wall = (total - done.min(total)) as f64 * per_case / self.opts.workers as f64;
+        let basis = if measured {
+            format!("{per_case:.2} s of one core a case, the mean of this study's cases so far")
+        } else {
+            format!("{per_case:.1} s of one core a case, the paper's sweep's rate; inputs that add fibres or teeth cost more")
+        };
+        (total, done, wall, basis)
+    }
+
+    /// Logs the cost before the study starts, and a warning when it is long.
+    pub fn log_estimate(&self, progress: &[(usize, usize)]) {
+        let (total, done, wall, basis) = self.estimate(progress);
+        tracing::info!(
+            evaluations = self.evaluations.len(),
+            cases = total,
+            done,
+            workers = self.opts.workers,
+            left = %hours(wall),
+            basis = %basis,
+            "study"
+        );
+        if wall > LONG_STUDY_SECONDS {
+            tracing::warn!(
+                "this study takes about {} more here: run it as a Slurm array ({}), or narrow --params, --points or --cases",
+                hours(wall),
+                self.out.join(SLURM_SCRIPT).display()
+            );
+        }
+    }
+
+    /// `--dry-run`: the plan, each evaluation's state and the cost, on stdout.
+    pub fn print(&self, progress: &[(usize, usize)]) -> anyhow::Result<()> {
+        let (total, done, wall, basis) = self.estimate(progress);
+        let mut o = std::io::stdout().lock();
+        let design = match &self.design {
+            Design::OneAtATime => "one at a time".to_owned(),
+            Design::Morris { trajectories, seed } => {
+                format!("Morris, {} trajectories, seed {seed}", trajectories.len())
+            }
+        };
+        writeln!(o, "study            {design}, on {}", self.title)?;
+        let pts: Vec<String> = self.points.iter().map(|p| format!("{}/{}", p.speed_rpm, p.gauge_thou)).collect();
+        writeln!(o, "points           {}", pts.join(", "))?;
+        writeln!(o, "cases a point    {} (tufts 0..{} × {} layers)", self.cases_per_point(), self.tufts, self.layers)?;
+        for r in &self.inputs {
+            writeln!(
+                o,
+                "input            {:<14} {:<30} {} .. {} .. {}",
+                r.input.name, r.input.key, r.low, r.base, r.high
+            )?;
+        }
+        writeln!(o, "cases            {done} / {total} journalled, {} evaluations", self.evaluations.len())?;
+        writeln!(o, "left             about {} with {} workers ({basis})", hours(wall), self.opts.workers)?;
+        writeln!(o, "index name            cases      values")?;
+        for (i, ((e, _), (d, t))) in self.evaluations.iter().zip(progress).enumerate() {
+            let values: Vec<String> =
+                e.values.iter().map(|&(k, v)| format!("{}={v}", self.inputs[k].input.name)).collect();
+            let state = format!("{d}/{t}");
+            writeln!(
+                o,
+                "{i:<5} {:<15} {state:<10} {}",
+                e.name,
+                if values.is_empty() { "base".into() } else { values.join(" ") }
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Every evaluation's outcomes, in the evaluations' order.
+    pub fn outcomes(&self) -> anyhow::Result<Vec<BTreeMap<CaseId, Outcome>>> {
+        self.evaluations.iter().map(|(e, s)| evals::outcomes(&self.out, &e.name, s, &self.opts, &self.points)).collect()
+    }
+}
+
+/// Seconds as hours and minutes: `3 h 05 min`, `12 min`, `40 s`.
+pub fn hours(s: f64) -> String {
+    let m = (s / 60.0).round() as u64;
+    if m >= 60 {
+        format!("{} h {:02} min", m / 60, m % 60)
+    } else if s >= 90.0 {
+        format!("{m} min")
+    } else {
+        format!("{:.0} s", s.max(0.0))
+    }
+}

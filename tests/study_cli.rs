@@ -1,0 +1,265 @@
+//! `tuftsweep study sensitivity` from the outside (issue 34): real evaluations through the
+//! coordinator and its workers on a small base sweep (1 point × 2 tufts × 6 layers of 24
+//! fibres), checked against the evaluations' own `cases.csv`, against a plain `tuftsweep run`,
+//! and across a rerun, a grown study, a killed coordinator and one Slurm-style evaluation.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::common::{binary, csv_column, read_csv, temp_dir, tuftsweep};
+
+/// The base sweep: 900 rpm, 8 thou; 2 tufts × 6 layers, 24 fibres, one sub-step a tooth step.
+const BASE: &str = "\
+[[series]]
+name = \"one\"
+speed_rpm = [900]
+gauge_thou = [8]
+
+[config.machine]
+layers = 6
+[config.tuft]
+fibres = 24
+tufts = 2
+[config.fidelity]
+substeps = 1
+";
+
+fn s(p: &Path) -> &str {
+    p.to_str().expect("a UTF-8 path")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn study(base: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["study", "sensitivity", s(base), "--out", s(out), "--workers", "2"];
+    args.extend_from_slice(extra);
+    tuftsweep(&args)
+}
+
+fn study_ok(base: &Path, out: &Path, extra: &[&str]) {
+    let o = study(base, out, extra);
+    assert!(o.status.success(), "study {extra:?}: {}", stderr(&o));
+}
+
+/// W and carded of the done cases of a `cases.csv`, by (tuft, layer).
+fn cases(path: &Path) -> BTreeMap<(u32, u32), (f64, bool)> {
+    let (h, rows) = read_csv(path);
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap_or_else(|| panic!("no {n}"));
+    let (t, l, st, w, c) = (col("tuft"), col("layer"), col("status"), col("w_percent"), col("carded"));
+    rows.iter()
+        .filter(|r| r[st] == "done")
+        .map(|r| ((r[t].parse().unwrap(), r[l].parse().unwrap()), (r[w].parse().unwrap(), r[c] == "true")))
+        .collect()
+}
+
+/// A row of `sensitivity.csv` as a map of its columns.
+fn rows(path: &Path) -> Vec<BTreeMap<String, String>> {
+    let (h, rows) = read_csv(path);
+    rows.into_iter().map(|r| h.iter().cloned().zip(r).collect()).collect()
+}
+
+fn journal_len(dir: &Path) -> u64 {
+    std::fs::metadata(dir.join("journal.bin")).map_or(0, |m| m.len())
+}
+
+#[test]
+fn a_study_is_the_paired_difference_of_its_evaluations_and_its_base_is_the_sweep() {
+    let t = temp_dir("study");
+    let base = t.join("base.toml");
+    std::fs::write(&base, BASE).unwrap();
+    let out = t.join("st");
+    study_ok(&base, &out, &["--params", "mu,grip", "--cases", "6"]);
+    // --cases 6 is tuft 0: 6 cases an evaluation.
+    let evals = out.join("evals");
+    for e in ["base", "mu-low", "mu-high", "grip-low", "grip-high"] {
+        assert_eq!(cases(&evals.join(e).join("cases.csv")).len(), 6, "{e}");
+    }
+    // The evaluation's sweep sets its input and nothing else.
+    let high = std::fs::read_to_string(evals.join("mu-high.toml")).unwrap();
+    assert!(high.contains("friction = 0.3"), "{high}");
+    let low = std::fs::read_to_string(evals.join("grip-low.toml")).unwrap();
+    assert!(low.contains("gripping_distance_mm = 2.0"), "{low}");
+    // The base evaluation is the sweep itself: the same W, case by case, as `tuftsweep run`.
+    let run = t.join("run");
+    let o = tuftsweep(&["run", s(&base), "--out", s(&run), "--workers", "2", "--tufts", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(cases(&run.join("cases.csv")), cases(&evals.join("base").join("cases.csv")));
+
+    // Every row is the paired mean of the two evaluations' cases (done at both, carded at one).
+    let table = rows(&out.join("sensitivity.csv"));
+    assert_eq!(table.len(), 4, "2 inputs × 2 sides × 1 point");
+    let b = cases(&evals.join("base").join("cases.csv"));
+    let mut moved = 0;
+    for r in &table {
+        let other = cases(&evals.join(format!("{}-{}", r["input"], r["side"])).join("cases.csv"));
+        let d: Vec<f64> = b
+            .iter()
+            .filter_map(|(id, &(wa, ca))| other.get(id).filter(|&&(_, cb)| ca || cb).map(|&(wb, _)| wb - wa))
+            .collect();
+        assert_eq!(r["n"], d.len().to_string(), "{r:?}");
+        assert!(!d.is_empty());
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let got: f64 = r["dw_pp"].parse().unwrap();
+        assert!((got - mean).abs() < 1e-3, "{r:?}: ΔW {got} against {mean}");
+        moved += usize::from(mean != 0.0);
+    }
+    assert!(moved > 0, "no input moved W on any case: {table:?}");
+    for f in ["report.md", "tornado.svg", "study.toml", "slurm-array.sh"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Inputs ranked") && report.contains("| 1 |"), "{report}");
+
+    // Again: nothing runs, the same table.
+    let before: Vec<u64> = ["base", "mu-low", "grip-high"].iter().map(|e| journal_len(&evals.join(e))).collect();
+    let csv = std::fs::read(out.join("sensitivity.csv")).unwrap();
+    study_ok(&base, &out, &["--params", "mu,grip", "--cases", "6"]);
+    let after: Vec<u64> = ["base", "mu-low", "grip-high"].iter().map(|e| journal_len(&evals.join(e))).collect();
+    assert_eq!(before, after, "a finished study ran cases again");
+    assert_eq!(std::fs::read(out.join("sensitivity.csv")).unwrap(), csv);
+
+    // Another study in the folder is refused, exit 2, and nothing there changes.
+    let manifest = std::fs::read(out.join("study.toml")).unwrap();
+    let o = study(&base, &out, &["--params", "mu,kappa", "--cases", "6"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("another study") && stderr(&o).contains("study.toml"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(out.join("study.toml")).unwrap(), manifest);
+    assert_eq!(std::fs::read(out.join("sensitivity.csv")).unwrap(), csv);
+
+    // Grown to both tufts: tuft 1 runs, tuft 0's cases are kept as they were.
+    let small = cases(&evals.join("mu-low").join("cases.csv"));
+    study_ok(&base, &out, &["--params", "mu,grip", "--cases", "12"]);
+    let grown = cases(&evals.join("mu-low").join("cases.csv"));
+    assert_eq!(grown.len(), 12);
+    let first: BTreeMap<_, _> = grown.into_iter().filter(|(id, _)| id.0 == 0).collect();
+    assert_eq!(first, small);
+    let n: u32 = rows(&out.join("sensitivity.csv"))[0]["n"].parse().unwrap();
+    assert!(n as usize > table[0]["n"].parse::<usize>().unwrap(), "more cases, more pairs");
+}
+
+#[test]
+fn a_killed_study_resumes_to_the_same_table_and_one_evaluation_runs_alone() {
+    let t = temp_dir("study-kill");
+    let base = t.join("base.toml");
+    std::fs::write(&base, BASE).unwrap();
+    let args = ["--params", "mu", "--cases", "12"];
+    // One evaluation alone (what a Slurm array task runs): only its folder, no results.
+    let lone = t.join("lone");
+    study_ok(&base, &lone, &[&args[..], &["--eval", "2"]].concat());
+    assert!(lone.join("evals").join("mu-high").join("journal.bin").exists());
+    assert!(!lone.join("evals").join("base").exists() && !lone.join("sensitivity.csv").exists());
+    let script = std::fs::read_to_string(lone.join("slurm-array.sh")).unwrap();
+    assert!(script.contains("#SBATCH --array=0-2") && script.contains("--eval \"$SLURM_ARRAY_TASK_ID\""), "{script}");
+    assert!(!script.contains("'--eval' '2'"), "{script}");
+    study_ok(&base, &lone, &args);
+
+    // The same study killed (SIGKILL) in its second evaluation, then run again.
+    let out = t.join("killed");
+    let err = std::fs::File::create(t.join("killed.log")).unwrap();
+    let mut child = Command::new(binary("tuftsweep"))
+        .args(["study", "sensitivity", s(&base), "--out", s(&out), "--workers", "2"])
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(err)
+        .spawn()
+        .unwrap();
+    let second: PathBuf = out.join("evals").join("mu-low");
+    let start = Instant::now();
+    while journal_len(&second) == 0 {
+        assert!(child.try_wait().unwrap().is_none(), "the study ended before it could be killed");
+        assert!(start.elapsed() < Duration::from_secs(120), "no case of the second evaluation after 120 s");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(!out.join("sensitivity.csv").exists());
+    study_ok(&base, &out, &args);
+    assert_eq!(
+        std::fs::read(out.join("sensitivity.csv")).unwrap(),
+        std::fs::read(lone.join("sensitivity.csv")).unwrap(),
+        "the killed and resumed study differs from the one run evaluation by evaluation"
+    );
+}
+
+#[test]
+fn a_morris_screening_is_seeded_and_each_step_moves_one_input() {
+    let t = temp_dir("study-morris");
+    let base = t.join("base.toml");
+    std::fs::write(&base, BASE).unwrap();
+    let plan = |seed: &str| {
+        let o = tuftsweep(&[
+            "study",
+            "sensitivity",
+            s(&base),
+            "--dry-run",
+            "--params",
+            "mu,grip,tip_radius",
+            "--morris",
+            "3",
+            "--seed",
+            seed,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let text = String::from_utf8(o.stdout).unwrap();
+        let values: Vec<Vec<String>> = text
+            .lines()
+            .skip_while(|l| !l.starts_with("index"))
+            .skip(1)
+            .map(|l| l.split_whitespace().skip(3).map(str::to_owned).collect())
+            .collect();
+        values
+    };
+    let a = plan("5");
+    assert_eq!(a.len(), 3 * 4, "3 trajectories of k + 1 = 4 points");
+    assert_eq!(a, plan("5"));
+    assert_ne!(a, plan("6"));
+    for traj in a.chunks(4) {
+        for w in traj.windows(2) {
+            let changed = w[0].iter().zip(&w[1]).filter(|(x, y)| x != y).count();
+            assert_eq!(changed, 1, "a step moves one input: {:?} → {:?}", w[0], w[1]);
+        }
+    }
+    // A small screening runs and gives μ* ≥ |μ| for each input from its 2 trajectories.
+    let out = t.join("m");
+    study_ok(&base, &out, &["--params", "mu,grip", "--morris", "2", "--cases", "6"]);
+    let r = csv_column(&out.join("morris.csv"), "r");
+    assert_eq!(r, vec!["2", "2"]);
+    let mu_star = csv_column(&out.join("morris.csv"), "mu_star_pp");
+    let mu = csv_column(&out.join("morris.csv"), "mu_pp");
+    for (s, m) in mu_star.iter().zip(&mu) {
+        assert!(s.parse::<f64>().unwrap() + 1e-9 >= m.parse::<f64>().unwrap().abs(), "μ* {s} < |μ| {m}");
+    }
+    assert!(out.join("morris.svg").exists() && out.join("morris-effects.csv").exists());
+}
+
+#[test]
+fn bad_study_arguments_exit_2_naming_them_and_write_nothing() {
+    let t = temp_dir("study-bad");
+    let base = t.join("base.toml");
+    std::fs::write(&base, BASE).unwrap();
+    let out = t.join("never");
+    for (extra, says) in [
+        (vec!["--params", "frictoin"], "frictoin"),
+        (vec!["--params", "mu", "--range", "mu=0.3,0.4"], "strictly inside"),
+        (vec!["--params", "mu", "--range", "kappa=1,4"], "not among"),
+        (vec!["--params", "fibres", "--range", "fibres=1,100"], "tuft.fibres"),
+        (vec!["--points", "900/8,900/8"], "twice"),
+        (vec!["--points", "900"], "SPEED/GAUGE"),
+        (vec!["--cases", "0"], "--cases"),
+        (vec!["--cases", "13"], "--cases"),
+        (vec!["--eval", "99"], "--eval 99"),
+    ] {
+        let o = study(&base, &out, &extra);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{extra:?}: {}", stderr(&o));
+        assert!(!out.exists(), "{extra:?} wrote {}", out.display());
+    }
+    let o = tuftsweep(&["study", "sensitivity", s(&base), "--params", "mu"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+}
