@@ -159,6 +159,11 @@ pub struct Ranged {
     pub high: f64,
 }
 
+/// `v` to four significant digits.
+fn sig4(v: f64) -> f64 {
+    format!("{v:.3e}").parse().unwrap_or(v)
+}
+
 /// `--range NAME=LO,HI`, parsed.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RangeArg {
@@ -204,7 +209,9 @@ pub fn ranged(names: &[String], given: &[RangeArg], cfg: &CaseConfig) -> Result<
         let base = input.base(cfg);
         let (low, high) = match given.iter().rev().find(|g| g.input.name == input.name) {
             Some(g) => (input.round(g.low), input.round(g.high)),
-            None => (input.round(base * input.factors.0), input.round(base * input.factors.1)),
+            // Four significant digits: a default range reads as it is written (0.5077, not
+            // 0.5077133059429).
+            None => (input.round(sig4(base * input.factors.0)), input.round(sig4(base * input.factors.1))),
         };
         if !(low < base && base < high) {
             return Err(format!(
