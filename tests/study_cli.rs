@@ -263,3 +263,79 @@ fn bad_study_arguments_exit_2_naming_them_and_write_nothing() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
 }
+
+/// Two points of the small model, for a calibration.
+const CAL_BASE: &str = "\
+[[series]]
+name = \"speed\"
+speed_rpm = [500, 900]
+gauge_thou = [8]
+
+[config.machine]
+layers = 6
+[config.tuft]
+fibres = 24
+tufts = 2
+[config.fidelity]
+substeps = 1
+";
+
+#[test]
+fn a_calibration_recovers_a_known_input_within_its_interval_and_resumes() {
+    let t = temp_dir("study-cal");
+    let base = t.join("base.toml");
+    std::fs::write(&base, CAL_BASE).unwrap();
+    // The known truth: the gripping distance 2.4 mm (the base has 3) on other tufts (seed 7), so
+    // that the measured points are not the calibration's own cases.
+    let truth = t.join("truth.toml");
+    let text = CAL_BASE
+        .replace("[config.machine]\n", "[config.machine]\ngripping_distance_mm = 2.4\n")
+        .replace("[config.tuft]\n", "[config.tuft]\nseed = 7\n");
+    std::fs::write(&truth, text).unwrap();
+    let o = tuftsweep(&["run", s(&truth), "--out", s(&t.join("truth")), "--workers", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let means = csv_column(&t.join("truth").join("summary.csv"), "mean_w");
+    let speeds = csv_column(&t.join("truth").join("summary.csv"), "speed_rpm");
+    let mut measured = String::from("speed_rpm,gauge_thou,w_percent,sd\n");
+    for (v, w) in speeds.iter().zip(&means) {
+        measured.push_str(&format!("{v},8,{w},3\n"));
+    }
+    let file = t.join("measured.csv");
+    std::fs::write(&file, measured).unwrap();
+    let out = t.join("cal");
+    let args = [
+        "study",
+        "calibrate",
+        s(&base),
+        "--out",
+        s(&out),
+        "--measured",
+        s(&file),
+        "--params",
+        "grip",
+        "--range",
+        "grip=1.5,4.5",
+        "--budget",
+        "8",
+        "--workers",
+        "2",
+    ];
+    let o = tuftsweep(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let fit = rows(&out.join("fit.csv"));
+    let (lo, hi): (f64, f64) = (fit[0]["ci95_low"].parse().unwrap(), fit[0]["ci95_high"].parse().unwrap());
+    assert!(lo < 2.4 && 2.4 < hi, "the truth 2.4 is outside the interval [{lo}, {hi}]");
+    assert!(hi - lo < 2.0 * 3.0, "an interval [{lo}, {hi}] wider than twice the range says nothing");
+    let evals = rows(&out.join("calibration.csv"));
+    assert!(evals.len() <= 8, "{} evaluations past the budget of 8", evals.len());
+    let loss = |r: &BTreeMap<String, String>| r["loss"].parse::<f64>().unwrap();
+    let best = evals.iter().map(loss).fold(f64::INFINITY, f64::min);
+    assert!(best <= loss(&evals[0]), "the fit is worse than the base");
+    assert_eq!(evals[0]["grip"], "3", "the search starts at the base");
+    // Again: every evaluation is found done, and the same fit comes out.
+    let before = std::fs::read(out.join("fit.csv")).unwrap();
+    let o = tuftsweep(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("to_run"), "a finished calibration ran a sweep again: {}", stderr(&o));
+    assert_eq!(std::fs::read(out.join("fit.csv")).unwrap(), before);
+}

@@ -148,7 +148,8 @@ enum Command {
         #[arg(long)]
         cases: Option<PathBuf>,
     },
-    /// Studies of the model: which inputs move W (sensitivity).
+    /// Studies of the model: which inputs move W (sensitivity), and fitting them to measured W
+    /// (calibrate).
     Study {
         #[command(subcommand)]
         command: StudyCommand,
@@ -374,6 +375,43 @@ enum StudyCommand {
         #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
         lease_minutes: f64,
     },
+    /// The inputs that bring the simulated point means closest to measured W: Nelder–Mead within
+    /// a budget of evaluations, each a sweep at the measured points on the same tufts and layers
+    /// (journalled under --out/evals, so the same command resumes), and the fit's interval.
+    Calibrate {
+        /// The base sweep (TOML): its configuration; the embedded default otherwise.
+        sweep: Option<PathBuf>,
+        /// The study's folder.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Measured W (CSV: speed_rpm, gauge_thou, w_percent, optionally sd).
+        #[arg(long)]
+        measured: PathBuf,
+        /// The inputs to fit, comma-separated (as `study sensitivity --params`).
+        #[arg(long, value_delimiter = ',', required = true)]
+        params: Vec<String>,
+        /// An input's range instead of its default, NAME=LO,HI; repeatable.
+        #[arg(long = "range", value_name = "NAME=LO,HI")]
+        ranges: Vec<crate::study::RangeArg>,
+        /// Cases a point at least: whole tufts of all the sweep's layers [default: 50].
+        #[arg(long)]
+        cases: Option<u32>,
+        /// Evaluations at most, the 2 × inputs of the interval included.
+        #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+        budget: u32,
+        /// Worker processes [default: the number of cores].
+        #[arg(long, value_parser = input::workers)]
+        workers: Option<usize>,
+        /// Print the plan and the cost; run nothing, write nothing.
+        #[arg(long)]
+        dry_run: bool,
+        /// Retries of a failed case before it is recorded as failed.
+        #[arg(long, default_value_t = 2, value_parser = input::max_retries)]
+        max_retries: u32,
+        /// Each case's time limit, minutes.
+        #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
+        lease_minutes: f64,
+    },
 }
 
 /// The `--method` values.
@@ -483,6 +521,34 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             workers,
             dry_run,
             eval,
+            max_retries,
+            lease_minutes,
+        }),
+        Command::Study {
+            command:
+                StudyCommand::Calibrate {
+                    sweep,
+                    out,
+                    measured,
+                    params,
+                    ranges,
+                    cases,
+                    budget,
+                    workers,
+                    dry_run,
+                    max_retries,
+                    lease_minutes,
+                },
+        } => crate::study::calibrate(&crate::study::CalibrateArgs {
+            sweep,
+            out,
+            measured,
+            params,
+            ranges,
+            cases,
+            budget,
+            workers,
+            dry_run,
             max_retries,
             lease_minutes,
         }),

@@ -2,7 +2,8 @@
 //! points, per series.
 //!
 //! The file has a header naming the columns `speed_rpm`, `gauge_thou` and `w_percent` in any
-//! order (other columns are ignored; `#` starts a comment line). A measured row matches the
+//! order, and optionally `sd`, the measurement's standard deviation in pp (other columns are
+//! ignored; `#` starts a comment line). A measured row matches the
 //! simulated point with the same speed and gauge (within [`MATCH_TOL`]). Each series of the
 //! sweep is compared over its matched rows (one pair per measured row, so replicate measurements
 //! each count): Pearson r and p, Spearman ρ, MAE, relative MAE, RMSE, largest deviation. Points in
@@ -108,6 +109,7 @@ pub fn read_measured(path: &Path) -> Result<Vec<Measured>, MeasuredError> {
             column,
         })?;
     }
+    let sd_col = header.iter().position(|h| h.eq_ignore_ascii_case("sd"));
     let mut out = Vec::new();
     for record in rdr.records() {
         let record = record.map_err(|e| malformed(path, &e))?;
@@ -128,7 +130,19 @@ pub fn read_measured(path: &Path) -> Result<Vec<Measured>, MeasuredError> {
                 found: text.to_string(),
             })?;
         }
-        out.push(Measured { at: Point::new(v[0], v[1]), w_percent: v[2] });
+        let sd = match sd_col.map(|i| record.get(i).unwrap_or("")) {
+            None | Some("") => None,
+            Some(text) => Some(text.parse::<f64>().ok().filter(|x| *x > 0.0 && x.is_finite()).ok_or_else(|| {
+                MeasuredError::BadValue {
+                    file: path.to_path_buf(),
+                    line,
+                    column: "sd",
+                    expected: "a positive number of pp (or nothing)",
+                    found: text.to_string(),
+                }
+            })?),
+        };
+        out.push(Measured { at: Point::new(v[0], v[1]), w_percent: v[2], sd });
     }
     if out.is_empty() {
         return Err(MeasuredError::Empty { file: path.to_path_buf() });

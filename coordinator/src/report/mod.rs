@@ -91,6 +91,8 @@ pub struct Measured {
     pub at: Point,
     /// Measured W, %.
     pub w_percent: f64,
+    /// Its standard deviation (the optional column `sd`), pp.
+    pub sd: Option<f64>,
 }
 
 /// The names of the files [`write_all`] writes.

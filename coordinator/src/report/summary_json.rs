@@ -133,7 +133,7 @@ pub(super) fn render(
             c.unmatched
                 .iter()
                 .map(|u| {
-                    let Measured { at, w_percent } = u.measured;
+                    let Measured { at, w_percent, .. } = u.measured;
                     UnmatchedJson { at, w_percent, reason: u.reason }
                 })
                 .collect()

@@ -222,7 +222,7 @@ fn measured_statistics_per_series() {
     );
     let measured = read_measured(&path).expect("valid");
     assert_eq!(measured.len(), 5);
-    assert_eq!(measured[2], Measured { at: Point::new(700.0, 8.0), w_percent: 45.0 });
+    assert_eq!(measured[2], Measured { at: Point::new(700.0, 8.0), w_percent: 45.0, sd: None });
     let mut run = made_up();
     run.measured = Some(measured);
     let points = summarise(&run).expect("valid");
@@ -285,6 +285,14 @@ fn bad_measured_files_name_file_line_and_column() {
     let msg = read_measured(&short).expect_err("two fields").to_string();
     assert!(msg.contains("short.csv:3") && msg.contains("expected 3 fields"), "{msg}");
 
+    let sd =
+        write_file(dir.path(), "sd.csv", "speed_rpm,gauge_thou,w_percent,sd\n500,8,20,1.5\n600,8,25,\n700,8,30,-1\n");
+    let msg = read_measured(&sd).expect_err("a negative sd").to_string();
+    assert!(msg.contains("sd.csv:4: column `sd`: expected a positive number"), "{msg}");
+    let sd = write_file(dir.path(), "sd2.csv", "speed_rpm,gauge_thou,w_percent,SD\n500,8,20,1.5\n600,8,25,\n");
+    let m = read_measured(&sd).expect("an sd column, one value left empty");
+    assert_eq!((m[0].sd, m[1].sd), (Some(1.5), None));
+
     let empty = write_file(dir.path(), "empty.csv", "speed_rpm,gauge_thou,w_percent\n");
     assert!(matches!(read_measured(&empty), Err(MeasuredError::Empty { .. })));
     let absent = dir.path().join("absent.csv");
@@ -311,9 +319,9 @@ fn svg_plots_exist_and_contain_the_points() {
     assert!(speed.contains("taker-in speed (rpm)") && gauge.contains("gauge (thou)"));
     // With measured data, the matching measured points too (900/8 is on the speed plot's gauge).
     run.measured = Some(vec![
-        Measured { at: Point::new(500.0, 8.0), w_percent: 20.0 },
-        Measured { at: Point::new(900.0, 8.0), w_percent: 1.0 },
-        Measured { at: Point::new(700.0, 12.0), w_percent: 10.0 },
+        Measured { at: Point::new(500.0, 8.0), w_percent: 20.0, sd: None },
+        Measured { at: Point::new(900.0, 8.0), w_percent: 1.0, sd: None },
+        Measured { at: Point::new(700.0, 12.0), w_percent: 10.0, sd: None },
     ]);
     write_all(dir.path(), &run).expect("written");
     assert_eq!(circles(&read(dir.path(), files::W_VS_SPEED_SVG)), 3 + 2);

@@ -1,4 +1,5 @@
-//! `tuftsweep study sensitivity`: which inputs move W. One at a time (the base, then each input
+//! `tuftsweep study sensitivity`: which inputs move W (and `study calibrate`, [`calibrate`]: the
+//! inputs that fit a user's measured W). One at a time (the base, then each input
 //! at the low and the high end of its range), or Morris's screening (`--morris R`); on common
 //! random numbers (the same tufts and layers at every evaluation, so differences are paired); at
 //! each study point.
@@ -10,6 +11,7 @@
 //! Slurm array task, `slurm-array.sh`).
 
 mod analysis;
+mod calibrate;
 mod design;
 mod evals;
 mod inputs;
@@ -17,6 +19,7 @@ mod output;
 mod plan;
 mod plot;
 
+pub use calibrate::{calibrate, CalibrateArgs};
 pub use inputs::RangeArg;
 pub use plan::{parse_point, StudyArgs};
 

@@ -27,7 +27,7 @@ pub const SLURM_SCRIPT: &str = "slurm-array.sh";
 pub const DEFAULT_CASES: u32 = 100;
 
 /// The lines of `study.toml` that give the study's size, not its identity.
-const SIZE_KEYS: [&str; 2] = ["cases_per_point =", "tufts ="];
+const SIZE_KEYS: [&str; 3] = ["cases_per_point =", "tufts =", "budget ="];
 
 /// Seconds of one core a case takes when the study has measured none yet: the paper's sweep,
 /// 3 h 23 min for its 4500 cases on two cores (BENCHMARKS' "The paper's sweep").
@@ -260,42 +260,14 @@ impl Study {
         format!("{head}{}", toml::to_string(&m).unwrap_or_else(|e| unreachable!("a study manifest serialises: {e}")))
     }
 
-    /// Refuses a folder that holds another study (its `study.toml` differs), naming the first line
-    /// that differs.
+    /// Refuses a folder that holds another study.
     fn check_manifest(&self) -> anyhow::Result<()> {
-        let path = self.out.join(MANIFEST);
-        let Ok(old) = std::fs::read_to_string(&path) else {
-            return Ok(());
-        };
-        let new = self.manifest_text();
-        // The study's size is not its identity: the same study with more cases a point keeps the
-        // cases it has and runs the rest.
-        let identity = |t: &str| -> Vec<String> {
-            t.lines().filter(|l| !SIZE_KEYS.iter().any(|k| l.starts_with(k))).map(str::to_owned).collect()
-        };
-        let (old_id, new_id) = (identity(&old), identity(&new));
-        if old_id == new_id {
-            return Ok(());
-        }
-        let (was, now) = old_id
-            .iter()
-            .map(String::as_str)
-            .chain(std::iter::repeat("(nothing)"))
-            .zip(new_id.iter().map(String::as_str).chain(std::iter::repeat("(nothing)")))
-            .find(|(a, b)| a != b)
-            .unwrap_or_default();
-        Err(bad(format!(
-            "--out {}: it holds another study: its {} has {was:?} where this study has {now:?}; give another folder",
-            self.out.display(),
-            path.display()
-        )))
+        check_manifest(&self.out, &self.manifest_text())
     }
 
     /// Writes `study.toml`.
     pub fn write_manifest(&self) -> anyhow::Result<()> {
-        let path = self.out.join(MANIFEST);
-        shared::files::write_atomic(&path, self.manifest_text().as_bytes())
-            .with_context(|| format!("writing {}", path.display()))
+        write_manifest(&self.out, &self.manifest_text())
     }
 
     /// Writes `slurm-array.sh`: this command, with `--eval $SLURM_ARRAY_TASK_ID`, one evaluation a
@@ -445,6 +417,42 @@ impl Study {
     pub fn outcomes(&self) -> anyhow::Result<Vec<BTreeMap<CaseId, Outcome>>> {
         self.evaluations.iter().map(|(e, s)| evals::outcomes(&self.out, &e.name, s, &self.opts, &self.points)).collect()
     }
+}
+
+/// Refuses the folder `out` when its `study.toml` is another study's than `new` (the lines
+/// that give a study's size aside), naming the first line that differs.
+pub fn check_manifest(out: &Path, new: &str) -> anyhow::Result<()> {
+    let path = out.join(MANIFEST);
+    let Ok(old) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    // A study's size is not its identity: the same study with more cases a point (or a larger
+    // budget) keeps the evaluations it has and runs the rest.
+    let identity = |t: &str| -> Vec<String> {
+        t.lines().filter(|l| !SIZE_KEYS.iter().any(|k| l.starts_with(k))).map(str::to_owned).collect()
+    };
+    let (old_id, new_id) = (identity(&old), identity(new));
+    if old_id == new_id {
+        return Ok(());
+    }
+    let (was, now) = old_id
+        .iter()
+        .map(String::as_str)
+        .chain(std::iter::repeat("(nothing)"))
+        .zip(new_id.iter().map(String::as_str).chain(std::iter::repeat("(nothing)")))
+        .find(|(a, b)| a != b)
+        .unwrap_or_default();
+    Err(bad(format!(
+        "--out {}: it holds another study: its {} has {was:?} where this study has {now:?}; give another folder",
+        out.display(),
+        path.display()
+    )))
+}
+
+/// Writes `study.toml`.
+pub fn write_manifest(out: &Path, text: &str) -> anyhow::Result<()> {
+    let path = out.join(MANIFEST);
+    shared::files::write_atomic(&path, text.as_bytes()).with_context(|| format!("writing {}", path.display()))
 }
 
 /// Seconds as hours and minutes: `3 h 05 min`, `12 min`, `40 s`.
