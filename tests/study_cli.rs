@@ -229,12 +229,50 @@ fn a_morris_screening_is_seeded_and_each_step_moves_one_input() {
     study_ok(&base, &out, &["--params", "mu,grip", "--morris", "2", "--cases", "6"]);
     let r = csv_column(&out.join("morris.csv"), "r");
     assert_eq!(r, vec!["2", "2"]);
-    let mu_star = csv_column(&out.join("morris.csv"), "mu_star_pp");
-    let mu = csv_column(&out.join("morris.csv"), "mu_pp");
-    for (s, m) in mu_star.iter().zip(&mu) {
-        assert!(s.parse::<f64>().unwrap() + 1e-9 >= m.parse::<f64>().unwrap().abs(), "μ* {s} < |μ| {m}");
+    // Each elementary effect is the paired ΔW of its step's two evaluations over the step (⅔ of
+    // the range, signed), from those evaluations' own cases.
+    let o = tuftsweep(&[
+        "study",
+        "sensitivity",
+        s(&base),
+        "--out",
+        s(&out),
+        "--params",
+        "mu,grip",
+        "--morris",
+        "2",
+        "--cases",
+        "6",
+        "--dry-run",
+    ]);
+    let listing = String::from_utf8(o.stdout).unwrap();
+    let value = |name: &str, input: &str| -> f64 {
+        let line = listing.lines().find(|l| l.split_whitespace().nth(1) == Some(name)).unwrap();
+        let v = line.split_whitespace().find_map(|w| w.strip_prefix(&format!("{input}="))).unwrap();
+        v.parse().unwrap()
+    };
+    let ranges = [("mu", 0.2, 0.3), ("grip", 2.0, 4.0)];
+    for row in rows(&out.join("morris-effects.csv")) {
+        let (t, step) = (row["trajectory"].parse::<usize>().unwrap(), row["step"].parse::<usize>().unwrap());
+        let (a, b) = (format!("t{t:02}-s{:02}", step - 1), format!("t{t:02}-s{step:02}"));
+        let input = row["input"].as_str();
+        let (_, lo, hi) = ranges.iter().find(|r| r.0 == input).unwrap();
+        let du = (value(&b, input) - value(&a, input)) / (hi - lo);
+        assert!((du.abs() - 2.0 / 3.0).abs() < 1e-9, "{a} → {b} moves {input} by {du} of its range");
+        let (ca, cb) = (
+            cases(&out.join("evals").join(&a).join("cases.csv")),
+            cases(&out.join("evals").join(&b).join("cases.csv")),
+        );
+        let d: Vec<f64> = ca
+            .iter()
+            .filter_map(|(id, &(wa, xa))| cb.get(id).filter(|&&(_, xb)| xa || xb).map(|&(wb, _)| (wb - wa) / du))
+            .collect();
+        assert_eq!(row["n"], d.len().to_string());
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        let got: f64 = row["effect_pp"].parse().unwrap();
+        assert!((got - mean).abs() < 1e-3, "{row:?}: effect {got} against {mean}");
     }
-    assert!(out.join("morris.svg").exists() && out.join("morris-effects.csv").exists());
+    assert!(out.join("morris.svg").exists());
 }
 
 #[test]
@@ -285,11 +323,11 @@ fn a_calibration_recovers_a_known_input_within_its_interval_and_resumes() {
     let t = temp_dir("study-cal");
     let base = t.join("base.toml");
     std::fs::write(&base, CAL_BASE).unwrap();
-    // The known truth: the gripping distance 2.4 mm (the base has 3) on other tufts (seed 7), so
-    // that the measured points are not the calibration's own cases.
+    // The known truth: the gripping distance 4 mm (the base has 3) on other tufts (seed 7), so
+    // that the measured points are not the calibration's own cases; measured with sd 3 pp.
     let truth = t.join("truth.toml");
     let text = CAL_BASE
-        .replace("[config.machine]\n", "[config.machine]\ngripping_distance_mm = 2.4\n")
+        .replace("[config.machine]\n", "[config.machine]\ngripping_distance_mm = 4.0\n")
         .replace("[config.tuft]\n", "[config.tuft]\nseed = 7\n");
     std::fs::write(&truth, text).unwrap();
     let o = tuftsweep(&["run", s(&truth), "--out", s(&t.join("truth")), "--workers", "2"]);
@@ -316,22 +354,28 @@ fn a_calibration_recovers_a_known_input_within_its_interval_and_resumes() {
         "--range",
         "grip=1.5,4.5",
         "--budget",
-        "8",
+        "12",
         "--workers",
         "2",
     ];
     let o = tuftsweep(&args);
     assert!(o.status.success(), "{}", stderr(&o));
-    let fit = rows(&out.join("fit.csv"));
-    let (lo, hi): (f64, f64) = (fit[0]["ci95_low"].parse().unwrap(), fit[0]["ci95_high"].parse().unwrap());
-    assert!(lo < 2.4 && 2.4 < hi, "the truth 2.4 is outside the interval [{lo}, {hi}]");
-    assert!(hi - lo < 2.0 * 3.0, "an interval [{lo}, {hi}] wider than twice the range says nothing");
+    let fit = &rows(&out.join("fit.csv"))[0];
+    let num = |k: &str| -> f64 { fit[k].parse().unwrap() };
+    let fitted = num("fitted");
+    assert!((fitted - 4.0).abs() < (3.0 - 4.0f64).abs(), "the fit {fitted} is no nearer the truth 4 than the base 3");
+    for (lo, hi) in [("ci95_low", "ci95_high"), ("boot95_low", "boot95_high")] {
+        let (lo, hi) = (num(lo), num(hi));
+        assert!(lo < 4.0 && 4.0 < hi, "the truth 4 is outside the interval [{lo}, {hi}]");
+        assert!(hi - lo < 3.0, "the interval [{lo}, {hi}] is wider than the range 1.5 .. 4.5");
+    }
+    assert_eq!(fit["at_range_end"], "false");
     let evals = rows(&out.join("calibration.csv"));
-    assert!(evals.len() <= 8, "{} evaluations past the budget of 8", evals.len());
-    let loss = |r: &BTreeMap<String, String>| r["loss"].parse::<f64>().unwrap();
-    let best = evals.iter().map(loss).fold(f64::INFINITY, f64::min);
-    assert!(best <= loss(&evals[0]), "the fit is worse than the base");
+    assert!(evals.len() <= 12, "{} evaluations past the budget of 12", evals.len());
     assert_eq!(evals[0]["grip"], "3", "the search starts at the base");
+    let loss = |r: &BTreeMap<String, String>| r["loss"].parse::<f64>().unwrap();
+    let at_fit = evals.iter().find(|r| r["grip"].parse::<f64>().unwrap() == fitted).expect("the fit was evaluated");
+    assert!(loss(at_fit) < loss(&evals[0]), "the fit's loss is not below the base's");
     // Again: every evaluation is found done, and the same fit comes out.
     let before = std::fs::read(out.join("fit.csv")).unwrap();
     let o = tuftsweep(&args);

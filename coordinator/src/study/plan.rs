@@ -29,6 +29,9 @@ pub const DEFAULT_CASES: u32 = 100;
 /// The lines of `study.toml` that give the study's size, not its identity.
 const SIZE_KEYS: [&str; 3] = ["cases_per_point =", "tufts =", "budget ="];
 
+/// Slurm's default `MaxArraySize` less one: the most indices an array may have by default.
+const SLURM_MAX_ARRAY: usize = 1000;
+
 /// Seconds of one core a case takes when the study has measured none yet: the paper's sweep,
 /// 3 h 23 min for its 4500 cases on two cores (BENCHMARKS' "The paper's sweep").
 pub const DEFAULT_CASE_SECONDS: f64 = 5.4;
@@ -300,6 +303,18 @@ impl Study {
         let _ = writeln!(s, "#SBATCH --cpus-per-task={}", self.opts.workers);
         let _ = writeln!(s, "#SBATCH --requeue");
         let _ = writeln!(s, "# One evaluation a task; then the same command without --eval writes the results.");
+        if self.evaluations.len() > SLURM_MAX_ARRAY {
+            let _ = writeln!(
+                s,
+                "# {} evaluations: more than Slurm's default MaxArraySize allows ({SLURM_MAX_ARRAY} indices); ask the \
+                 cluster's admin, or run the rest without Slurm.",
+                self.evaluations.len()
+            );
+            tracing::warn!(
+                evaluations = self.evaluations.len(),
+                "more evaluations than Slurm's default MaxArraySize ({SLURM_MAX_ARRAY}) allows in one array"
+            );
+        }
         let _ = writeln!(s, "cd {} || exit 1", crate::slurm_cmd::quoted(&cwd));
         let _ = writeln!(s, "exec {} --eval \"$SLURM_ARRAY_TASK_ID\"", cmd.join(" "));
         shared::files::write_atomic(&path, s.as_bytes()).with_context(|| format!("writing {}", path.display()))

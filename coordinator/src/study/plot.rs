@@ -31,9 +31,12 @@ pub fn tornado(path: &Path, study: &Study, rows: &[OatRow], rank: &[(usize, f64)
     let panel_h = 90 + 34 * k as u32;
     let root = SVGBackend::new(path, (820, panel_h * panels as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
+    // Far enough for every mean and every interval's ends.
     let reach = rows
         .iter()
-        .filter_map(|r| r.effect.dw.mean.map(|m| m.abs() + r.effect.dw.se.map_or(0.0, |s| 2.0 * s)))
+        .flat_map(|r| [r.effect.dw.mean, r.effect.dw.ci95_low, r.effect.dw.ci95_high])
+        .flatten()
+        .map(f64::abs)
         .fold(1.0, f64::max)
         * 1.1;
     for (p, area) in root.split_evenly((panels, 1)).iter().enumerate() {

@@ -273,22 +273,35 @@ pub fn remove_run_leftovers(run: &RunId) -> usize {
 /// Removes the files a coordinator killed while it created a service left behind: the service's
 /// pieces, which no node owns, make opening it fail with `HangsInCreation` (iceoryx2 #1584; seen
 /// when a study was killed as an evaluation began). Only for a coordinator that holds its run
-/// folder's lock, before it creates anything: no other coordinator of the run exists then, and
-/// nothing is removed while a node of the run is alive or being created (a worker of the killed
-/// one that has not died yet). The dead nodes' own files are left to iceoryx2. Returns how many
-/// files were removed.
+/// folder's lock, before it creates anything: no other coordinator of the run exists then.
+/// Nothing is removed while a node of the run is alive, being created (a worker of the killed
+/// coordinator that has not died yet) or inaccessible, or is dead with resources iceoryx2 could
+/// not remove: those may own some of the files. A dead node whose resources are already cleaned
+/// up (the killed coordinator's, seen as `ResourcesAlreadyCleanedUp`) owns none and does not
+/// block. Returns how many files were removed.
 pub fn remove_orphaned_run_files(run: &RunId) -> usize {
     let Ok(config) = run_config(run) else { return 0 };
-    let mut live = 0;
+    let mut dead = Vec::new();
+    let mut blocking = 0;
     if Node::<Ipc>::list(&config, |state| {
-        if matches!(state, NodeState::Alive(_) | NodeState::Undefined(_)) {
-            live += 1;
+        match state {
+            NodeState::Dead(view) => dead.push(view),
+            _ => blocking += 1,
         }
         CallbackProgression::Continue
     })
     .is_err()
-        || live > 0
     {
+        return 0;
+    }
+    for view in dead {
+        if let Err(e) = view.try_remove_stale_resources() {
+            if !format!("{e:?}").contains("ResourcesAlreadyCleanedUp") {
+                blocking += 1;
+            }
+        }
+    }
+    if blocking > 0 {
         return 0;
     }
     remove_prefixed(run, &config)

@@ -73,6 +73,9 @@ pub fn intervals(
 ) -> Result<Vec<Interval>, NoInterval> {
     let (m, k) = (rows.len(), x.len());
     let weighted = rows.iter().all(|r| r.sd.is_some());
+    if jacobian.iter().flatten().chain(residuals).any(|v| !v.is_finite()) {
+        return Err(NoInterval::NotIdentified);
+    }
     if !weighted && m <= k {
         return Err(NoInterval::TooFewRows);
     }

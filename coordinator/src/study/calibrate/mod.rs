@@ -6,6 +6,7 @@
 //! under `--out/evals/e-HASH`: a stopped calibration run again walks the same steps and finds
 //! each finished evaluation there.
 
+mod bootstrap;
 mod fit;
 mod nelder_mead;
 mod output;
@@ -84,8 +85,9 @@ struct Manifest {
     design: &'static str,
     base: String,
     measured: String,
-    cases_per_point: u32,
-    tufts: u32,
+    // Not `cases_per_point`: for a calibration the cases change every loss, so they are its
+    // identity; only the budget may grow.
+    calibration_cases: u32,
     budget: u32,
     points: Vec<String>,
     inputs: Vec<(String, f64, f64, f64)>,
@@ -104,6 +106,8 @@ pub struct Evaluated {
     pub means: PointMeans,
     /// The loss.
     pub loss: f64,
+    /// Its cases, for the bootstrap.
+    pub outcomes: BTreeMap<evals::CaseId, evals::Outcome>,
 }
 
 /// Reads and checks everything; nothing is written.
@@ -151,13 +155,18 @@ pub fn plan(a: &CalibrateArgs) -> anyhow::Result<Calibration> {
     let tufts = cases.div_ceil(layers);
     let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let opts = RunOpts { workers, tufts, max_retries: a.max_retries, lease_minutes: a.lease_minutes };
+    // Every evaluation's sweep is the base's with some inputs set (each value checked by
+    // `ranged`): the base's is built here, so that a measured point the sweep cannot run is
+    // refused before anything is written.
+    let at_base = Evaluation { name: "base".into(), values: Vec::new() };
+    evals::sweep_of(&base, &inputs, &at_base, &points)
+        .map_err(|e| bad(format!("{}: the measured points: {e:#}", a.measured.display())))?;
     let measured_text = std::fs::read(&a.measured).unwrap_or_default();
     let m = Manifest {
         design: "calibration",
         base: format!("{:016x}", shared::sweep::fnv1a64(toml::to_string(&base.config)?.as_bytes())),
         measured: format!("{:016x}", shared::sweep::fnv1a64(&measured_text)),
-        cases_per_point: tufts * layers,
-        tufts,
+        calibration_cases: tufts * layers,
         budget: a.budget,
         points: points.iter().map(|p| format!("{}/{}", p.speed_rpm, p.gauge_thou)).collect(),
         inputs: inputs.iter().map(|r| (r.input.name.to_owned(), r.low, r.base, r.high)).collect(),
@@ -207,16 +216,26 @@ impl Calibration {
         for p in 0..self.points.len() {
             let w: Vec<f64> = outcomes.iter().filter(|(id, o)| id.0 == p && o.done).map(|(_, o)| o.w).collect();
             let s = Summary::of(&w);
-            let Some(m) = s.mean else {
-                anyhow::bail!("evaluation {name}: no case finished at point {}", p);
-            };
-            mean.push(m);
+            if s.mean.is_none() {
+                let at = &self.points[p];
+                tracing::warn!(
+                    evaluation = %name,
+                    point = %format!("{}/{}", at.speed_rpm, at.gauge_thou),
+                    "no case finished at this point: the evaluation's loss is infinite"
+                );
+            }
+            mean.push(s.mean.unwrap_or(f64::NAN));
             se.push(s.se.unwrap_or(0.0));
         }
         let means = PointMeans { mean, se };
-        let loss = fit::loss(&means, &self.rows, &self.point_of);
+        // A point with no finished case (every case failed) makes the loss infinite, so that the
+        // search moves away from it (and a rerun, which finds the same evaluation, does too).
+        let loss = match fit::loss(&means, &self.rows, &self.point_of) {
+            l if l.is_finite() => l,
+            _ => f64::INFINITY,
+        };
         tracing::info!(evaluation = %name, role, values = ?values, loss, "calibration");
-        Ok(Evaluated { name, role, values: values.to_vec(), means, loss })
+        Ok(Evaluated { name, role, values: values.to_vec(), means, loss, outcomes })
     }
 }
 
@@ -298,14 +317,21 @@ pub fn calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
         c.rows.iter().zip(&c.point_of).map(|(r, &p)| at_best.means.mean[p] - r.w_percent).collect();
     let sim_se: Vec<f64> = c.point_of.iter().map(|&p| at_best.means.se[p]).collect();
     let intervals: Result<Vec<fit::Interval>, NoInterval> = fit::intervals(&best, &jac, &residuals, &sim_se, &c.rows);
+    let fit_index = seen[&name_of(&best)];
+    let boot = bootstrap::bootstrap(&log, fit_index, &c.rows, &c.point_of, c.points.len());
+    // An evaluation of the interval's that beats the search's best says the search had not
+    // converged; the fit stays the search's (where the derivatives were taken), and says so.
+    let better = log.iter().filter(|e| e.loss < at_best.loss).min_by(|a, b| a.loss.total_cmp(&b.loss));
     output::write(
         &c,
         &output::Fit {
             log: &log,
             base: at_base,
             best: at_best,
+            better,
             stop: found.stop,
             intervals,
+            boot,
             elapsed: start.elapsed().as_secs_f64(),
         },
     )

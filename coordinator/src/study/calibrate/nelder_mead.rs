@@ -47,6 +47,10 @@ pub fn minimise<E>(
     let k = start.len();
     let mut simplex: Vec<(Vec<f64>, f64)> = Vec::with_capacity(k + 1);
     let mut eval = |x: Vec<f64>| -> Result<Option<(Vec<f64>, f64)>, E> { Ok(f(&x)?.map(|v| (x, v))) };
+    // A move that the box projects onto a vertex of the simplex would collapse it there (at an
+    // end of a range, where the search then stopped with a simplex of side 0): it counts as a
+    // move that failed, so the simplex contracts into the box instead.
+    let onto_vertex = |x: &[f64], s: &[(Vec<f64>, f64)]| s.iter().any(|(v, _)| v.as_slice() == x);
     let best = |s: &[(Vec<f64>, f64)], stop: Stop| {
         let b = s.iter().min_by(|a, b| a.1.total_cmp(&b.1)).cloned().unwrap_or_default();
         Found { x: b.0, f: b.1, stop }
@@ -62,8 +66,14 @@ pub fn minimise<E>(
             None => return Ok(best(&simplex, Stop::Budget)),
         }
     }
-    loop {
+    // Calls found in a cache cost `f` no budget: a hard cap on the iterations keeps a flat or
+    // ragged objective from cycling for ever.
+    for _ in 0..MAX_ITERATIONS {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
+        if simplex[0].1 == simplex[k].1 && simplex[0].1.is_finite() {
+            // Flat: no vertex is better than another, so no step can choose.
+            return Ok(best(&simplex, Stop::Converged));
+        }
         let size = simplex[1..]
             .iter()
             .map(|(x, _)| x.iter().zip(&simplex[0].0).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max))
@@ -74,7 +84,13 @@ pub fn minimise<E>(
         let worst = simplex[k].clone();
         let centroid: Vec<f64> =
             (0..k).map(|j| simplex[..k].iter().map(|(x, _)| x[j]).sum::<f64>() / k as f64).collect();
-        let Some(r) = eval(affine(&centroid, &worst.0, -1.0))? else { return Ok(best(&simplex, Stop::Budget)) };
+        let xr = affine(&centroid, &worst.0, -1.0);
+        let r = if onto_vertex(&xr, &simplex) {
+            (xr, f64::INFINITY)
+        } else {
+            let Some(r) = eval(xr)? else { return Ok(best(&simplex, Stop::Budget)) };
+            r
+        };
         if r.1 < simplex[0].1 {
             let Some(e) = eval(affine(&centroid, &worst.0, -2.0))? else {
                 simplex[k] = r;
@@ -89,13 +105,21 @@ pub fn minimise<E>(
         }
         // Contract: outside when the reflection beat the worst, inside otherwise.
         let (t, against) = if r.1 < worst.1 { (-0.5, r.1) } else { (0.5, worst.1) };
-        let Some(c) = eval(affine(&centroid, &worst.0, t))? else {
-            if r.1 < worst.1 {
-                simplex[k] = r;
-            }
-            return Ok(best(&simplex, Stop::Budget));
+        let xc = affine(&centroid, &worst.0, t);
+        let c = if onto_vertex(&xc, &simplex) {
+            (xc, f64::INFINITY)
+        } else {
+            let Some(c) = eval(xc)? else {
+                if r.1 < worst.1 {
+                    simplex[k] = r;
+                }
+                return Ok(best(&simplex, Stop::Budget));
+            };
+            c
         };
-        if c.1 <= against {
+        // Lagarias et al.: the outside contraction is kept when no worse than the reflection,
+        // the inside one only when better than the worst (a tie would contract for ever).
+        if c.1 < against || (t < 0.0 && c.1 <= against) {
             simplex[k] = c;
             continue;
         }
@@ -108,7 +132,11 @@ pub fn minimise<E>(
             }
         }
     }
+    Ok(best(&simplex, Stop::Budget))
 }
+
+/// The most iterations of the search, whatever the budget.
+const MAX_ITERATIONS: usize = 10_000;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]
@@ -137,12 +165,30 @@ mod tests {
     }
 
     #[test]
+    fn a_flat_objective_stops_at_once_and_a_cached_one_cannot_cycle() {
+        let mut calls = 0;
+        let f = minimise::<()>(&[0.5, 0.5], 0.25, 1e-6, |_| {
+            calls += 1;
+            Ok(Some(7.0))
+        })
+        .unwrap();
+        assert_eq!((f.stop, calls), (Stop::Converged, 3));
+        // Two levels only (a ragged objective): the search ends without a budget.
+        let f = minimise::<()>(&[0.5, 0.5], 0.25, 1e-9, |x| Ok(Some(if x[0] > 0.6 { 1.0 } else { 2.0 }))).unwrap();
+        assert!(f.f == 1.0, "{f:?}");
+    }
+
+    #[test]
     fn the_budget_stops_it_with_the_best_so_far_and_it_is_deterministic() {
         let rosen = |x: &[f64]| (1.0 - 2.0 * x[0]).powi(2) + 100.0 * (2.0 * x[1] - (2.0 * x[0]).powi(2)).powi(2);
         let (a, n) = run(rosen, &[0.1, 0.9], 12);
         assert_eq!((a.stop, n), (Stop::Budget, 12));
         assert!(a.f < rosen(&[0.1, 0.9]));
         assert_eq!(run(rosen, &[0.1, 0.9], 12).0, a);
+        // A minimum near an end, where a reflection is projected onto a vertex: the simplex
+        // contracts into the box instead of collapsing on its end.
+        let (f, _) = run(|x: &[f64]| (x[0] - 0.9).powi(2), &[0.5], 200);
+        assert!((f.x[0] - 0.9).abs() < 1e-3, "{f:?}");
         // One dimension.
         let (f, _) = run(|x: &[f64]| (x[0] - 0.42).abs(), &[0.9], 200);
         assert!((f.x[0] - 0.42).abs() < 1e-4, "{f:?}");

@@ -9,6 +9,7 @@ use anyhow::Context;
 use plotters::prelude::*;
 use shared::stats::{deviations, pearson};
 
+use super::bootstrap::{Bootstrap, REPLICATES};
 use super::fit::{Interval, NoInterval};
 use super::nelder_mead::Stop;
 use super::{Calibration, Evaluated};
@@ -20,12 +21,16 @@ pub struct Fit<'a> {
     pub log: &'a [Evaluated],
     /// The base's evaluation.
     pub base: &'a Evaluated,
-    /// The best one.
+    /// The search's best: the fit.
     pub best: &'a Evaluated,
+    /// An evaluation of lower loss than the fit (one of the interval's), if any.
+    pub better: Option<&'a Evaluated>,
     /// Why the search stopped.
     pub stop: Stop,
-    /// The intervals, or why there are none.
+    /// The linearised intervals, or why there are none.
     pub intervals: Result<Vec<Interval>, NoInterval>,
+    /// The bootstrap's.
+    pub boot: Bootstrap,
     /// This command's wall time, s.
     pub elapsed: f64,
 }
@@ -66,13 +71,15 @@ pub fn write(c: &Calibration, f: &Fit) -> anyhow::Result<()> {
     }
     write_file(&c.out.join("calibration.csv"), &csv)?;
 
-    let mut fit = String::from("input,key,low,base,high,fitted,se,ci95_low,ci95_high\n");
+    let mut fit =
+        String::from("input,key,low,base,high,fitted,se,ci95_low,ci95_high,boot95_low,boot95_high,at_range_end\n");
     for (i, r) in c.inputs.iter().enumerate() {
         let iv = f.intervals.as_ref().ok().map(|v| v[i]);
         let cell = |g: fn(&Interval) -> f64| iv.as_ref().map_or(String::new(), |v| g(v).to_string());
+        let (blo, bhi) = f.boot.intervals[i];
         let _ = writeln!(
             fit,
-            "{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{blo},{bhi},{}",
             r.input.name,
             r.input.key,
             r.low,
@@ -81,7 +88,8 @@ pub fn write(c: &Calibration, f: &Fit) -> anyhow::Result<()> {
             f.best.values[i],
             cell(|v| v.se),
             cell(|v| v.low),
-            cell(|v| v.high)
+            cell(|v| v.high),
+            at_end(c, f, i)
         );
     }
     write_file(&c.out.join("fit.csv"), &fit)?;
@@ -103,6 +111,12 @@ pub fn write(c: &Calibration, f: &Fit) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// Whether input i's fit is at an end of its range (the search would have gone further).
+fn at_end(c: &Calibration, f: &Fit, i: usize) -> bool {
+    let r = &c.inputs[i];
+    f.best.values[i] <= r.low || f.best.values[i] >= r.high
+}
+
 fn report(c: &Calibration, f: &Fit) -> String {
     let mut md = String::from("# Calibration of the model to measured W\n\n");
     let weighted = c.rows.iter().all(|r| r.sd.is_some());
@@ -118,8 +132,8 @@ fn report(c: &Calibration, f: &Fit) -> String {
     let _ = writeln!(
         md,
         "- Loss: {}. Nelder–Mead on each input's range scaled to [0, 1], from the base, simplex side {}; {} \
-         evaluations of {} cases a point (tufts 0..{} × {} layers, the same at every evaluation), {} of them for the \
-         interval; the search stopped {}.",
+         evaluations of {} cases a point (tufts 0..{} × {} layers, the same at every evaluation), {} of them run \
+         first for the interval's central differences; the search stopped {}.",
         if weighted {
             "the RMS of (W_sim − W) / sd over the rows"
         } else {
@@ -141,25 +155,48 @@ fn report(c: &Calibration, f: &Fit) -> String {
         "- This command ran {} (evaluations found done from an earlier run cost nothing).\n",
         hours(f.elapsed)
     );
-    let _ = writeln!(md, "## Fitted inputs\n\n| input | key | range | base | fitted | SE | 95 % interval |\n|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "## Fitted inputs\n\n| input | key | range | base | fitted | SE | 95 % interval, linearised | 95 % interval, \
+         bootstrap |\n|---|---|---|---|---|---|---|---|"
+    );
     for (i, r) in c.inputs.iter().enumerate() {
         let (se, ci) = match &f.intervals {
             Ok(v) => (format!("{:.4}", v[i].se), format!("[{:.4}, {:.4}]", v[i].low, v[i].high)),
             Err(NoInterval::TooFewRows) => ("–".into(), "none: no more rows than inputs, and no sd".into()),
             Err(NoInterval::NotIdentified) => ("–".into(), "none: W does not pin the inputs down near the fit".into()),
         };
+        let (blo, bhi) = f.boot.intervals[i];
+        let end = if at_end(c, f, i) { " (at the end of its range: widen --range)" } else { "" };
         let _ = writeln!(
             md,
-            "| {} | `{}` | {} .. {} | {} | {} | {se} | {ci} |",
+            "| {} | `{}` | {} .. {} | {} | {}{end} | {se} | {ci} | [{blo:.4}, {bhi:.4}] |",
             r.input.name, r.input.key, r.low, r.high, r.base, f.best.values[i]
+        );
+    }
+    if let Some(b) = f.better {
+        let v: Vec<String> = c.inputs.iter().zip(&b.values).map(|(r, v)| format!("{} = {v}", r.input.name)).collect();
+        let _ = writeln!(
+            md,
+            "\n**The search had not converged**: the interval's evaluation at {} has a loss of {:.3}, below the fit's \
+             {:.3}. A larger `--budget` continues the search.",
+            v.join(", "),
+            b.loss,
+            f.best.loss
         );
     }
     let _ = writeln!(
         md,
-        "\nThe interval is the linearised one of least squares at the fit (central differences of ±{} of each range), \
-         with the simulated means' SE over their cases{}. It does not see a second minimum elsewhere.\n",
+        "\nThe linearised interval is least squares' at the fit (central differences of ±{} of each range), with \
+         the simulated means' SE over their cases{}; it assumes W linear in the inputs near the fit. The bootstrap's \
+         resamples the cases (tuft, layer), the same draw at every evaluation{}, {REPLICATES} times, and takes the \
+         evaluation of least loss each time: it assumes no linearity but chooses only among the {} points the search \
+         evaluated (the fit in {:.0} % of the replicates).\n",
         super::H,
-        if weighted { " added to each row's sd" } else { " in the residual variance" }
+        if weighted { " added to each row's sd" } else { " in the residual variance" },
+        if weighted { ", and draws each measured row again from its sd" } else { "" },
+        f.log.len(),
+        100.0 * f.boot.best_share
     );
     let _ = writeln!(md, "## Before and after\n\n| inputs | Pearson r | MAE, pp | relative MAE | RMSE, pp | loss |\n|---|---|---|---|---|---|");
     let _ = writeln!(md, "| base | {} |", metrics(c, f.base));
@@ -204,12 +241,14 @@ fn curves(path: &Path, c: &Calibration, f: &Fit) -> anyhow::Result<()> {
         .y_desc("W, %")
         .draw()
         .map_err(|e| fail(&e))?;
-    let line = |e: &Evaluated| (0..n).map(|p| (p as f64, e.means.mean[p])).collect::<Vec<_>>();
+    let line = |e: &Evaluated| {
+        (0..n).filter(|&p| e.means.mean[p].is_finite()).map(|p| (p as f64, e.means.mean[p])).collect::<Vec<_>>()
+    };
     chart.draw_series(LineSeries::new(line(f.base), RGBColor(150, 150, 150).stroke_width(2))).map_err(|e| fail(&e))?;
     let red = RGBColor(210, 60, 50);
     chart.draw_series(LineSeries::new(line(f.best), red.stroke_width(2))).map_err(|e| fail(&e))?;
     chart
-        .draw_series((0..n).map(|p| {
+        .draw_series((0..n).filter(|&p| f.best.means.mean[p].is_finite()).map(|p| {
             let (m, s) = (f.best.means.mean[p], f.best.means.se[p]);
             ErrorBar::new_vertical(p as f64, m - s, m, m + s, red.filled(), 8)
         }))
