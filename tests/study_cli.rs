@@ -300,6 +300,35 @@ fn bad_study_arguments_exit_2_naming_them_and_write_nothing() {
     let o = tuftsweep(&["study", "sensitivity", s(&base), "--params", "mu"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--out"), "{}", stderr(&o));
+    // A calibration's measured file is checked, row by row, before its folder is made.
+    for (text, says) in [
+        ("speed_rpm,gauge_thou,w_percent\n50000,8,30\n", "measured row 1 (50000 rpm, 8 thou): the speed"),
+        ("speed_rpm,gauge_thou,w_percent,sd\n900,8,30,-2\n", "column `sd`"),
+        ("speed_rpm,gauge_thou\n900,8\n", "`w_percent`"),
+    ] {
+        let file = t.join("m.csv");
+        std::fs::write(&file, text).unwrap();
+        let o =
+            tuftsweep(&["study", "calibrate", s(&base), "--out", s(&out), "--measured", s(&file), "--params", "grip"]);
+        assert_eq!(o.status.code(), Some(2), "{text}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says) && stderr(&o).contains("m.csv"), "{text}: {}", stderr(&o));
+        assert!(!out.exists(), "{text} wrote {}", out.display());
+    }
+    std::fs::write(t.join("m.csv"), "speed_rpm,gauge_thou,w_percent\n900,8,30\n").unwrap();
+    let o = tuftsweep(&[
+        "study",
+        "calibrate",
+        "--dry-run",
+        s(&base),
+        "--measured",
+        s(&t.join("m.csv")),
+        "--params",
+        "grip,mu",
+        "--budget",
+        "6",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--budget 6"), "{}", stderr(&o));
 }
 
 /// Two points of the small model, for a calibration.

@@ -14,8 +14,9 @@ mod output;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+use anyhow::Context;
 use serde::Serialize;
-use shared::config::Point;
+use shared::config::{Point, GAUGE_RANGE, SPEED_RANGE};
 use shared::stats::Summary;
 use shared::sweep::SweepSpec;
 
@@ -158,9 +159,23 @@ pub fn plan(a: &CalibrateArgs) -> anyhow::Result<Calibration> {
     // Every evaluation's sweep is the base's with some inputs set (each value checked by
     // `ranged`): the base's is built here, so that a measured point the sweep cannot run is
     // refused before anything is written.
+    for (i, r) in rows.iter().enumerate() {
+        for (range, v, what) in [(&SPEED_RANGE, r.at.speed_rpm, "speed"), (&GAUGE_RANGE, r.at.gauge_thou, "gauge")] {
+            if !range.contains(v) {
+                return Err(bad(format!(
+                    "{}: measured row {} ({} rpm, {} thou): the {what}, expected {}",
+                    a.measured.display(),
+                    i + 1,
+                    r.at.speed_rpm,
+                    r.at.gauge_thou,
+                    range.expected()
+                )));
+            }
+        }
+    }
     let at_base = Evaluation { name: "base".into(), values: Vec::new() };
     evals::sweep_of(&base, &inputs, &at_base, &points)
-        .map_err(|e| bad(format!("{}: the measured points: {e:#}", a.measured.display())))?;
+        .with_context(|| format!("{}: the sweep of the measured points", a.measured.display()))?;
     let measured_text = std::fs::read(&a.measured).unwrap_or_default();
     let m = Manifest {
         design: "calibration",
