@@ -229,3 +229,46 @@ fn a_job_array_with_a_cancelled_task_resubmitted_merges_to_the_local_run() {
         assert!(left.is_empty(), "shard {i} left {left:?} in /dev/shm");
     }
 }
+
+/// A study (issue 34) as a job array: `slurm-array.sh` runs one evaluation a task, and the same
+/// command afterwards writes the table, the same as the study run on one machine.
+#[test]
+fn a_study_runs_one_evaluation_a_task_and_gives_the_local_table() {
+    if !on_path("sbatch") {
+        assert!(
+            std::env::var_os("TUFTSWEEP_REQUIRE_SLURM").is_none(),
+            "TUFTSWEEP_REQUIRE_SLURM is set but no sbatch is on PATH"
+        );
+        eprintln!("skipped: no sbatch on PATH (no Slurm here; .ci/run starts one)");
+        return;
+    }
+    let t = temp_dir("slurm-study");
+    let base = t.join("base.toml");
+    std::fs::write(&base, SWEEP.replace("speed_rpm = [500, 900]", "speed_rpm = [900]")).unwrap();
+    let study = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["study", "sensitivity", s(&base), "--out", s(out), "--params", "mu", "--cases", "6"];
+        args.extend_from_slice(extra);
+        let o = tuftsweep(&args);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    };
+    let local = t.join("local");
+    study(&local, &["--workers", "2"]);
+    // Evaluation 0 here writes the array script; the array runs the three (0 is found done).
+    let arr = t.join("array");
+    study(&arr, &["--workers", "1", "--eval", "0"]);
+    let script = arr.join("slurm-array.sh");
+    let o = sh("sbatch", &["--parsable", "--time=10:00", s(&script)]);
+    assert!(o.status.success(), "sbatch: {}", stderr(&o));
+    let job = stdout(&o).trim().split(';').next().unwrap_or("").to_owned();
+    wait_for(&job, Duration::from_secs(300));
+    for e in ["base", "mu-low", "mu-high"] {
+        let rows = read_csv(&arr.join("evals").join(e).join("cases.csv")).1;
+        assert_eq!(rows.len(), 6, "evaluation {e} after the array");
+    }
+    study(&arr, &["--workers", "1"]);
+    assert_eq!(
+        std::fs::read(arr.join("sensitivity.csv")).unwrap(),
+        std::fs::read(local.join("sensitivity.csv")).unwrap(),
+        "the array's table differs from the local study's"
+    );
+}
