@@ -114,6 +114,13 @@ fn a_study_is_the_paired_difference_of_its_evaluations_and_its_base_is_the_sweep
     let report = std::fs::read_to_string(out.join("report.md")).unwrap();
     assert!(report.contains("## Inputs ranked") && report.contains("| 1 |"), "{report}");
 
+    // `status` reads a study's folder: each evaluation complete.
+    let o = tuftsweep(&["status", s(&out)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(text.lines().filter(|l| l.starts_with("evaluation") && l.ends_with("complete")).count(), 5, "{text}");
+    assert!(text.contains("30 / 30 done in the 5 evaluations"), "{text}");
+
     // Again: nothing runs, the same table.
     let before: Vec<u64> = ["base", "mu-low", "grip-high"].iter().map(|e| journal_len(&evals.join(e))).collect();
     let csv = std::fs::read(out.join("sensitivity.csv")).unwrap();

@@ -35,6 +35,9 @@ fn counts<'a>(records: impl Iterator<Item = &'a CaseRecord>) -> (usize, usize, u
 /// Prints done / total, failures, carded cases, cases that broke an invariant, time per case and
 /// whether a coordinator holds the folder now.
 pub fn status(dir: &Path) -> anyhow::Result<()> {
+    if dir.join(crate::study::MANIFEST).is_file() {
+        return status_study(dir);
+    }
     let run = RunDir::open(dir).map_err(|e| bad(e.to_string()))?;
     if let FolderKind::Split(_) = run.manifest().kind() {
         return status_split(dir);
@@ -53,6 +56,54 @@ pub fn status(dir: &Path) -> anyhow::Result<()> {
     writeln!(out, "time per case    {per_case:.3} s of one core (mean over the journal)")?;
     let left = total.saturating_sub(done);
     writeln!(out, "left             {left} cases, about {:.0} core-seconds at that mean", left as f64 * per_case)?;
+    Ok(())
+}
+
+/// `status` of a study's folder (`tuftsweep study`): each evaluation's run folder under
+/// `evals/`, in name order, and the whole. An evaluation not started yet has no folder: the
+/// study's `--dry-run` lists every one.
+fn status_study(dir: &Path) -> anyhow::Result<()> {
+    let evals = dir.join(crate::study::EVALS_DIR);
+    let mut names: Vec<String> = std::fs::read_dir(&evals)
+        .map(|rd| {
+            rd.flatten().filter(|e| e.path().is_dir()).map(|e| e.file_name().to_string_lossy().into_owned()).collect()
+        })
+        .unwrap_or_default();
+    names.sort();
+    let mut out = std::io::stdout().lock();
+    writeln!(out, "folder           {} (a study: {})", dir.display(), dir.join(crate::study::MANIFEST).display())?;
+    let (mut all_done, mut all_total, mut seconds, mut complete) = (0usize, 0usize, 0.0, 0usize);
+    for name in &names {
+        let folder = evals.join(name);
+        let Ok(run) = RunDir::open(&folder) else {
+            writeln!(out, "evaluation       {name:<16} not a run folder yet")?;
+            continue;
+        };
+        let finished = run.finished()?;
+        let total = run.manifest().cases as usize;
+        let (done, failed, _, _, per_case) = counts(finished.values());
+        let state = if done >= total {
+            "complete"
+        } else if running(&folder) {
+            "running"
+        } else {
+            "stopped"
+        };
+        writeln!(out, "evaluation       {name:<16} {done} / {total} done, {failed} failed, {state}")?;
+        all_done += done;
+        all_total += total;
+        seconds += per_case * done as f64;
+        complete += usize::from(done >= total);
+    }
+    writeln!(
+        out,
+        "cases            {all_done} / {all_total} done in the {} evaluations started ({complete} complete)",
+        names.len()
+    )?;
+    if all_done > 0 {
+        writeln!(out, "time per case    {:.3} s of one core (mean over the journals)", seconds / all_done as f64)?;
+    }
+    writeln!(out, "the rest         the study's command with --dry-run lists every evaluation and the time left")?;
     Ok(())
 }
 

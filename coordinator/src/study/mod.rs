@@ -20,7 +20,9 @@ mod plan;
 mod plot;
 
 pub use calibrate::{calibrate, CalibrateArgs};
+pub use evals::EVALS_DIR;
 pub use inputs::RangeArg;
+pub use plan::MANIFEST;
 pub use plan::{parse_point, StudyArgs};
 
 use std::time::Instant;
@@ -45,7 +47,8 @@ pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
     };
     for i in chosen {
         let (e, spec) = &study.evaluations[i];
-        tracing::info!(evaluation = %e.name, index = i, of = study.evaluations.len(), "study");
+        let left = study.left(&study.progress()?);
+        tracing::info!(evaluation = %e.name, index = i, of = study.evaluations.len(), study_left = %left, "study");
         evals::run(&study.out, &e.name, spec, study.cases_per_eval(), &study.opts)?;
     }
     if args.eval.is_some() {

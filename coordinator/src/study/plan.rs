@@ -369,6 +369,11 @@ impl Study {
         (total, done, wall, basis)
     }
 
+    /// The wall time the study has left, about, as text.
+    pub fn left(&self, progress: &[(usize, usize)]) -> String {
+        hours(self.estimate(progress).2)
+    }
+
     /// Logs the cost before the study starts, and a warning when it is long.
     pub fn log_estimate(&self, progress: &[(usize, usize)]) {
         let (total, done, wall, basis) = self.estimate(progress);
