@@ -252,6 +252,16 @@ mod tests {
     }
 
     #[test]
+    fn the_readme_lists_every_input_with_its_key() {
+        let readme =
+            std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../README.md")).unwrap();
+        for i in &INPUTS {
+            let row = format!("| `{}` | `{}` |", i.name, i.key);
+            assert!(readme.contains(&row), "README.md's study table lacks {row}");
+        }
+    }
+
+    #[test]
     fn ranges_hold_the_base_inside_and_bad_ones_are_named() {
         let cfg = CaseConfig::default();
         let all = ranged(&[], &[], &cfg).unwrap();
