@@ -42,6 +42,20 @@ fn on_path(name: &str) -> bool {
     std::env::var_os("PATH").is_some_and(|p| std::env::split_paths(&p).any(|d| d.join(name).is_file()))
 }
 
+/// Whether a Slurm is here to test against; without `sbatch` on PATH the test is skipped, with
+/// the reason printed, unless `TUFTSWEEP_REQUIRE_SLURM` is set (then it fails).
+fn slurm_here() -> bool {
+    if on_path("sbatch") {
+        return true;
+    }
+    assert!(
+        std::env::var_os("TUFTSWEEP_REQUIRE_SLURM").is_none(),
+        "TUFTSWEEP_REQUIRE_SLURM is set but no sbatch is on PATH"
+    );
+    eprintln!("skipped: no sbatch on PATH (no Slurm here; .ci/run starts one)");
+    false
+}
+
 fn sh(cmd: &str, args: &[&str]) -> Output {
     Command::new(cmd).args(args).output().unwrap_or_else(|e| panic!("{cmd}: {e}"))
 }
@@ -144,12 +158,7 @@ fn slurm_refuses_bad_shards_and_says_when_sbatch_is_missing() {
 
 #[test]
 fn a_job_array_with_a_cancelled_task_resubmitted_merges_to_the_local_run() {
-    if !on_path("sbatch") {
-        assert!(
-            std::env::var_os("TUFTSWEEP_REQUIRE_SLURM").is_none(),
-            "TUFTSWEEP_REQUIRE_SLURM is set but no sbatch is on PATH"
-        );
-        eprintln!("skipped: no sbatch on PATH (no Slurm here; .ci/run starts one)");
+    if !slurm_here() {
         return;
     }
     let t = temp_dir("slurm-array");
@@ -234,12 +243,7 @@ fn a_job_array_with_a_cancelled_task_resubmitted_merges_to_the_local_run() {
 /// command afterwards writes the table, the same as the study run on one machine.
 #[test]
 fn a_study_runs_one_evaluation_a_task_and_gives_the_local_table() {
-    if !on_path("sbatch") {
-        assert!(
-            std::env::var_os("TUFTSWEEP_REQUIRE_SLURM").is_none(),
-            "TUFTSWEEP_REQUIRE_SLURM is set but no sbatch is on PATH"
-        );
-        eprintln!("skipped: no sbatch on PATH (no Slurm here; .ci/run starts one)");
+    if !slurm_here() {
         return;
     }
     let t = temp_dir("slurm-study");

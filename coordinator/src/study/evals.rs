@@ -69,6 +69,39 @@ pub struct RunOpts {
     pub lease_minutes: f64,
 }
 
+impl RunOpts {
+    /// The options of a study's evaluations: `workers` (the number of cores when `None`), the
+    /// tufts `cases` (at least `default` a point, or every case of a smaller sweep) needs.
+    pub fn new(
+        workers: Option<usize>,
+        cases: Option<u32>,
+        default: u32,
+        base: &SweepSpec,
+        max_retries: u32,
+        lease_minutes: f64,
+    ) -> anyhow::Result<Self> {
+        let (tufts_max, layers) = (base.config.tuft.tufts, base.config.machine.layers);
+        let most = tufts_max * layers;
+        let cases = cases.unwrap_or(default.min(most));
+        if cases == 0 || cases > most {
+            return Err(bad(format!(
+                "--cases {cases}: expected 1 ..= {most} cases a point (the sweep's {tufts_max} tufts × {layers} layers)"
+            )));
+        }
+        let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        Ok(Self { workers, tufts: cases.div_ceil(layers), max_retries, lease_minutes })
+    }
+}
+
+/// The study's folder `--out`: required unless it is a dry run (which writes nothing).
+pub fn study_folder(out: Option<&Path>, dry_run: bool) -> anyhow::Result<PathBuf> {
+    match (out, dry_run) {
+        (Some(o), _) => Ok(o.to_path_buf()),
+        (None, true) => Ok(PathBuf::new()),
+        (None, false) => Err(bad("--out: the study's folder is required (except with --dry-run)".to_owned())),
+    }
+}
+
 /// The sweep file and the run folder of evaluation `name` in the study folder `dir`.
 pub fn paths(dir: &Path, name: &str) -> (PathBuf, PathBuf) {
     let evals = dir.join(EVALS_DIR);

@@ -129,11 +129,7 @@ pub struct Study {
 /// Reads and checks everything; nothing is written.
 pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
     let (base, _, title) = crate::run_cmd::load_sweep(a.sweep.as_deref())?;
-    let out = match (&a.out, a.dry_run) {
-        (Some(o), _) => o.clone(),
-        (None, true) => PathBuf::new(),
-        (None, false) => return Err(bad("--out: the study's folder is required (except with --dry-run)".to_owned())),
-    };
+    let out = evals::study_folder(a.out.as_deref(), a.dry_run)?;
     let inputs = ranged(&a.params, &a.ranges, &base.config).map_err(bad)?;
     let points = if a.points.is_empty() {
         base.plan(Some(1), Some(1)).map_err(|e| bad(e.to_string()))?.points.iter().map(|p| p.at).collect()
@@ -147,16 +143,8 @@ pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
         }
         seen
     };
-    let layers = base.config.machine.layers;
-    let most = base.config.tuft.tufts * layers;
-    let cases = a.cases.unwrap_or(DEFAULT_CASES.min(most));
-    if cases == 0 || cases > most {
-        return Err(bad(format!(
-            "--cases {cases}: expected 1 ..= {most} cases a point (the sweep's {} tufts × {layers} layers)",
-            base.config.tuft.tufts
-        )));
-    }
-    let tufts = cases.div_ceil(layers);
+    let opts = RunOpts::new(a.workers, a.cases, DEFAULT_CASES, &base, a.max_retries, a.lease_minutes)?;
+    let (tufts, layers) = (opts.tufts, base.config.machine.layers);
     let design = match a.morris {
         None => Design::OneAtATime,
         Some(r) => Design::Morris { trajectories: design::morris(inputs.len(), r, a.seed), seed: a.seed },
@@ -174,8 +162,6 @@ pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
             return Err(bad(format!("--eval {i}: the study has evaluations 0 ..= {}", evaluations.len() - 1)));
         }
     }
-    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let opts = RunOpts { workers, tufts, max_retries: a.max_retries, lease_minutes: a.lease_minutes };
     let base_hash = shared::sweep::fnv1a64(toml::to_string(&base.config)?.as_bytes());
     let study = Study { out, title, base_hash, inputs, points, tufts, layers, design, evaluations, opts };
     if !a.dry_run || a.out.is_some() {

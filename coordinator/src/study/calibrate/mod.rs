@@ -114,11 +114,7 @@ pub struct Evaluated {
 /// Reads and checks everything; nothing is written.
 pub fn plan(a: &CalibrateArgs) -> anyhow::Result<Calibration> {
     let (base, _, title) = crate::run_cmd::load_sweep(a.sweep.as_deref())?;
-    let out = match (&a.out, a.dry_run) {
-        (Some(o), _) => o.clone(),
-        (None, true) => PathBuf::new(),
-        (None, false) => return Err(bad("--out: the study's folder is required (except with --dry-run)".to_owned())),
-    };
+    let out = evals::study_folder(a.out.as_deref(), a.dry_run)?;
     if a.params.is_empty() {
         return Err(bad("--params: name the inputs to fit (e.g. --params mu,kappa)".to_owned()));
     }
@@ -147,15 +143,8 @@ pub fn plan(a: &CalibrateArgs) -> anyhow::Result<Calibration> {
             2 * k
         )));
     }
-    let layers = base.config.machine.layers;
-    let most = base.config.tuft.tufts * layers;
-    let cases = a.cases.unwrap_or(DEFAULT_CASES.min(most));
-    if cases == 0 || cases > most {
-        return Err(bad(format!("--cases {cases}: expected 1 ..= {most} cases a point")));
-    }
-    let tufts = cases.div_ceil(layers);
-    let workers = a.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let opts = RunOpts { workers, tufts, max_retries: a.max_retries, lease_minutes: a.lease_minutes };
+    let opts = RunOpts::new(a.workers, a.cases, DEFAULT_CASES, &base, a.max_retries, a.lease_minutes)?;
+    let (tufts, layers) = (opts.tufts, base.config.machine.layers);
     // Every evaluation's sweep is the base's with some inputs set (each value checked by
     // `ranged`): the base's is built here, so that a measured point the sweep cannot run is
     // refused before anything is written.
