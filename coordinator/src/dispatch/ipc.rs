@@ -118,7 +118,9 @@ pub fn run(jobs: Vec<Job>, opts: &DispatchOptions, sink: &mut dyn Sink) -> anyho
             let lost: Vec<u32> = lp
                 .ports
                 .iter()
-                .filter(|(id, p)| p.said_hello && !alive.contains(&format!("worker-{id}")))
+                // A retired worker (sent home: no more work) drops its node as it exits; reap
+                // collects it. Only a worker still at work is lost when its node goes.
+                .filter(|(id, p)| p.said_hello && sched.knows(**id) && !alive.contains(&format!("worker-{id}")))
                 .map(|(&id, _)| id)
                 .collect();
             for worker in lost {
