@@ -18,6 +18,8 @@ pub const MORRIS_SVG: &str = "morris.svg";
 
 const LOW: RGBColor = RGBColor(70, 110, 200);
 const HIGH: RGBColor = RGBColor(210, 80, 60);
+/// The tornado's key band above its panels, px.
+const HEADER: u32 = 34;
 
 fn fail(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> anyhow::Error + '_ {
     move |e| anyhow::anyhow!("{}: cannot draw the plot: {e}", path.display())
@@ -29,8 +31,17 @@ pub fn tornado(path: &Path, study: &Study, rows: &[OatRow], rank: &[(usize, f64)
     let k = rank.len();
     let panels = study.points.len();
     let panel_h = 90 + 34 * k as u32;
-    let root = SVGBackend::new(path, (820, panel_h * panels as u32)).into_drawing_area();
+    let root = SVGBackend::new(path, (820, HEADER + panel_h * panels as u32)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(&e))?;
+    // The key in a band of its own above the panels, where no bar can reach it.
+    let (header, body) = root.split_vertically(HEADER);
+    let key = "bar: the mean ΔW;  line: its 95 % interval;  pale: the interval holds 0";
+    header.draw(&Text::new(key, (20, 12), ("sans-serif", 13))).map_err(|e| fail(&e))?;
+    for (n, (label, colour)) in [("low value", LOW), ("high value", HIGH)].into_iter().enumerate() {
+        let x = 560 + 110 * n as i32;
+        header.draw(&Rectangle::new([(x, 12), (x + 14, 22)], colour.filled())).map_err(|e| fail(&e))?;
+        header.draw(&Text::new(label, (x + 20, 11), ("sans-serif", 13))).map_err(|e| fail(&e))?;
+    }
     // Far enough for every mean and every interval's ends.
     let reach = rows
         .iter()
@@ -39,12 +50,9 @@ pub fn tornado(path: &Path, study: &Study, rows: &[OatRow], rank: &[(usize, f64)
         .map(f64::abs)
         .fold(1.0, f64::max)
         * 1.1;
-    for (p, area) in root.split_evenly((panels, 1)).iter().enumerate() {
+    for (p, area) in body.split_evenly((panels, 1)).iter().enumerate() {
         let at = &study.points[p];
-        let title = format!(
-            "ΔW at {} rpm, {} thou: bar the mean, line its 95 % interval, pale when that holds 0",
-            at.speed_rpm, at.gauge_thou
-        );
+        let title = format!("ΔW at {} rpm, {} thou", at.speed_rpm, at.gauge_thou);
         let mut chart = ChartBuilder::on(area)
             .caption(title, ("sans-serif", 17))
             .margin(10)
@@ -86,13 +94,6 @@ pub fn tornado(path: &Path, study: &Study, rows: &[OatRow], rank: &[(usize, f64)
         chart
             .draw_series(LineSeries::new(vec![(0.0, -0.5), (0.0, k as f64 - 0.5)], BLACK.stroke_width(1)))
             .map_err(|e| fail(&e))?;
-        if p == 0 {
-            for (label, colour, dy) in [("low value", LOW, 0), ("high value", HIGH, 18)] {
-                let (x, y) = (area.dim_in_pixel().0 as i32 - 120, 34 + dy);
-                area.draw(&Rectangle::new([(x, y), (x + 14, y + 10)], colour.filled())).map_err(|e| fail(&e))?;
-                area.draw(&Text::new(label, (x + 20, y), ("sans-serif", 13))).map_err(|e| fail(&e))?;
-            }
-        }
     }
     root.present().map_err(|e| fail(&e))?;
     Ok(())
