@@ -298,6 +298,10 @@ fn bad_study_arguments_exit_2_naming_them_and_write_nothing() {
         (vec!["--cases", "0"], "--cases"),
         (vec!["--cases", "13"], "--cases"),
         (vec!["--eval", "99"], "--eval 99"),
+        (vec!["--target-se", "0"], "--target-se 0"),
+        (vec!["--target-se", "1", "--morris", "4"], "--morris"),
+        (vec!["--max-cases", "12"], "give --target-se"),
+        (vec!["--cases", "12", "--target-se", "1", "--max-cases", "6"], "--max-cases 6"),
     ] {
         let o = study(&base, &out, &extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
@@ -336,6 +340,74 @@ fn bad_study_arguments_exit_2_naming_them_and_write_nothing() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--budget 6"), "{}", stderr(&o));
+}
+
+/// The tufts 0..N a `cases()` map holds.
+fn tufts_of(m: &BTreeMap<(u32, u32), (f64, bool)>) -> u32 {
+    m.keys().map(|k| k.0 + 1).max().unwrap_or(0)
+}
+
+/// ΔW case by case, `other` less `base`, over tufts 0..`tufts` (done at both, carded at one).
+fn paired(base: &BTreeMap<(u32, u32), (f64, bool)>, other: &BTreeMap<(u32, u32), (f64, bool)>, tufts: u32) -> Vec<f64> {
+    base.iter()
+        .filter(|(id, _)| id.0 < tufts)
+        .filter_map(|(id, &(wa, ca))| other.get(id).filter(|&&(_, cb)| ca || cb).map(|&(wb, _)| wb - wa))
+        .collect()
+}
+
+#[test]
+fn a_sequential_study_grows_an_evaluation_only_while_one_of_its_effects_wants_cases() {
+    let t = temp_dir("study-seq");
+    let base = t.join("base.toml");
+    std::fs::write(&base, BASE.replace("tufts = 2", "tufts = 3")).unwrap();
+    let out = t.join("st");
+    let target = 0.5;
+    let args = ["--params", "mu,grip", "--cases", "6", "--target-se", "0.5"];
+    study_ok(&base, &out, &args);
+    let evals = out.join("evals");
+    let b = cases(&evals.join("base").join("cases.csv"));
+    let wanting = |d: &[f64]| {
+        let s = shared::stats::Summary::of(d);
+        let resolved = matches!((s.ci95_low, s.ci95_high), (Some(lo), Some(hi)) if lo > 0.0 || hi < 0.0);
+        !resolved && s.se.is_none_or(|se| se > target)
+    };
+    let mut sizes = vec![tufts_of(&b)];
+    let mut grew = 0;
+    for e in ["mu-low", "mu-high", "grip-low", "grip-high"] {
+        let other = cases(&evals.join(e).join("cases.csv"));
+        let n = tufts_of(&other);
+        sizes.push(n);
+        // Its row is the paired ΔW over its own tufts, against the base's same cases.
+        let d = paired(&b, &other, n);
+        let (input, side) = e.split_once('-').unwrap();
+        let table = rows(&out.join("sensitivity.csv"));
+        let r = table.iter().find(|r| r["input"] == input && r["side"] == side).expect("its row");
+        assert_eq!(r["n"], d.len().to_string(), "{e}");
+        let mean = d.iter().sum::<f64>() / d.len() as f64;
+        assert!((r["dw_pp"].parse::<f64>().unwrap() - mean).abs() < 1e-3, "{e}: {r:?} against {mean}");
+        // It stopped where its effect no longer wanted cases, or at the sweep's 3 tufts.
+        assert!(n == 3 || !wanting(&d), "{e} stopped at {n} tufts with ΔW wanting: {d:?}");
+        // It grew only if its effect on tuft 0 alone wanted cases.
+        if n > 1 {
+            grew += 1;
+            assert!(wanting(&paired(&b, &other, 1)), "{e} grew to {n} tufts with its tuft-0 effect settled");
+        } else {
+            assert!(!wanting(&d), "{e}");
+        }
+    }
+    assert!(grew > 0, "no evaluation grew: the test exercised nothing ({sizes:?})");
+    assert_eq!(sizes[0], *sizes.iter().max().unwrap(), "the base has the largest evaluation's tufts: {sizes:?}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("sequential") && report.contains(&format!("base {}", sizes[0] * 6)), "{report}");
+
+    // Again: the rounds replay on the journals and nothing runs; the dry run says it is done.
+    let before: Vec<u64> = ["base", "mu-low", "grip-high"].iter().map(|e| journal_len(&evals.join(e))).collect();
+    study_ok(&base, &out, &args);
+    let after: Vec<u64> = ["base", "mu-low", "grip-high"].iter().map(|e| journal_len(&evals.join(e))).collect();
+    assert_eq!(before, after, "a finished sequential study ran cases again");
+    let o = study(&base, &out, &[&args[..], &["--dry-run"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("(the last:"), "{}", String::from_utf8_lossy(&o.stdout));
 }
 
 /// Two points of the small model, for a calibration.

@@ -353,6 +353,13 @@ enum StudyCommand {
         /// sweep's].
         #[arg(long, value_delimiter = ',', value_parser = crate::study::parse_point)]
         points: Vec<shared::config::Point>,
+        /// Sequential: start every evaluation at --cases and grow one, by whole tufts, while one
+        /// of its ΔW is unresolved with an SE above this, pp (one at a time only).
+        #[arg(long, value_name = "PP")]
+        target_se: Option<f64>,
+        /// The most cases a point a sequential study grows to [default: every case of the sweep].
+        #[arg(long)]
+        max_cases: Option<u32>,
         /// Morris screening with this many trajectories instead of one at a time.
         #[arg(long, value_parser = clap::value_parser!(u32).range(2..=1000))]
         morris: Option<u32>,
@@ -501,6 +508,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                     ranges,
                     cases,
                     points,
+                    target_se,
+                    max_cases,
                     morris,
                     seed,
                     workers,
@@ -516,6 +525,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             ranges,
             cases,
             points,
+            target_se,
+            max_cases,
             morris,
             seed,
             workers,

@@ -159,19 +159,20 @@ pub fn run(dir: &Path, name: &str, spec: &SweepSpec, total: usize, opts: &RunOpt
     }
 }
 
-/// The outcomes of evaluation `name`'s journal, by case (its points mapped to the study's).
+/// The outcomes of evaluation `name`'s journal of tufts 0..`tufts`, by case (its points mapped to
+/// the study's).
 pub fn outcomes(
     dir: &Path,
     name: &str,
     spec: &SweepSpec,
-    opts: &RunOpts,
+    tufts: u32,
     points: &[Point],
 ) -> anyhow::Result<BTreeMap<CaseId, Outcome>> {
     let (_, out) = paths(dir, name);
-    let plan = spec.plan(Some(opts.tufts), None).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
+    let plan = spec.plan(Some(tufts), None).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
     let run = RunDir::open(&out).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
     let mut map = BTreeMap::new();
-    for r in run.finished()?.values().filter(|r| r.tuft < opts.tufts) {
+    for r in run.finished()?.values().filter(|r| r.tuft < tufts) {
         let at = plan.points.get(r.point as usize).map(|p| p.at);
         let Some(index) = at.and_then(|at| points.iter().position(|p| *p == at)) else {
             anyhow::bail!("{}: a case at point {} that the study does not have", out.display(), r.point);

@@ -159,6 +159,26 @@ pub struct Ranged {
     pub high: f64,
 }
 
+impl Ranged {
+    /// Its line in a study's printed plan.
+    pub fn plan_line(&self) -> String {
+        format!(
+            "input            {:<14} {:<30} {} .. {} .. {}",
+            self.input.name,
+            self.input.key,
+            shown(self.low),
+            shown(self.base),
+            shown(self.high)
+        )
+    }
+}
+
+/// `v` as a report shows it: six significant digits without trailing zeros, so that the L_x
+/// slope's base 1/cos 10° reads 1.01543 (the files keep every digit).
+pub fn shown(v: f64) -> String {
+    format!("{}", format!("{v:.5e}").parse::<f64>().unwrap_or(v))
+}
+
 /// `v` to four significant digits.
 fn sig4(v: f64) -> f64 {
     format!("{v:.3e}").parse().unwrap_or(v)

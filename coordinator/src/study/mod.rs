@@ -18,6 +18,7 @@ mod inputs;
 mod output;
 mod plan;
 mod plot;
+mod sequential;
 
 pub use calibrate::{calibrate, CalibrateArgs};
 pub use evals::EVALS_DIR;
@@ -28,6 +29,7 @@ pub use plan::{parse_point, StudyArgs};
 use std::time::Instant;
 
 use crate::input::output_folder;
+use evals::RunOpts;
 
 /// Runs `tuftsweep study sensitivity`.
 pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
@@ -45,16 +47,33 @@ pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
         Some(i) => vec![i],
         None => (0..study.evaluations.len()).collect(),
     };
-    for i in chosen {
-        let (e, spec) = &study.evaluations[i];
-        let left = study.left(&study.progress()?);
-        tracing::info!(evaluation = %e.name, index = i, of = study.evaluations.len(), study_left = %left, "study");
-        evals::run(&study.out, &e.name, spec, study.cases_per_eval(), &study.opts)?;
-    }
-    if args.eval.is_some() {
-        tracing::info!("one evaluation run; the same command without --eval writes the study's results");
-        return Ok(());
-    }
-    let results = study.outcomes()?;
-    output::write(&study, &results, start.elapsed().as_secs_f64())
+    // One round without --target-se; with it, rounds until no evaluation wants more cases.
+    let tufts = loop {
+        let round = study.round()?;
+        if study.sequential.is_some() {
+            tracing::info!(round = round.index, last = round.last, tufts = ?round.tufts, "sequential study");
+        }
+        for &i in &chosen {
+            let (e, spec) = &study.evaluations[i];
+            if study.sequential.is_some() && study.complete(i, round.tufts[i])? {
+                continue;
+            }
+            let left = study.left(&study.progress()?);
+            tracing::info!(evaluation = %e.name, index = i, of = study.evaluations.len(), study_left = %left, "study");
+            let opts = RunOpts { tufts: round.tufts[i], ..study.opts.clone() };
+            evals::run(&study.out, &e.name, spec, study.eval_cases(round.tufts[i]), &opts)?;
+        }
+        if args.eval.is_some() {
+            tracing::info!(
+                "one evaluation run; the same command without --eval writes the study's results (a sequential \
+                 study's next round first, if it has one)"
+            );
+            return Ok(());
+        }
+        if round.last {
+            break round.tufts;
+        }
+    };
+    let results = study.outcomes(&tufts)?;
+    output::write(&study, &results, &tufts, start.elapsed().as_secs_f64())
 }

@@ -9,6 +9,7 @@ use anyhow::Context;
 
 use super::analysis::{pairs, Effect, Elementary, Screening};
 use super::evals::{CaseId, Outcome};
+use super::inputs::shown;
 use super::plan::{hours, Design, Study};
 use super::plot;
 
@@ -124,9 +125,9 @@ pub fn ranked(study: &Study, rows: &[OatRow]) -> Vec<(usize, f64)> {
 }
 
 /// Writes the results of a finished study into its folder.
-pub fn write(study: &Study, results: &[BTreeMap<CaseId, Outcome>], elapsed: f64) -> anyhow::Result<()> {
+pub fn write(study: &Study, results: &[BTreeMap<CaseId, Outcome>], tufts: &[u32], elapsed: f64) -> anyhow::Result<()> {
     let out = &study.out;
-    let mut md = header(study, results, elapsed);
+    let mut md = header(study, results, tufts, elapsed);
     match &study.design {
         Design::OneAtATime => {
             let rows = one_at_a_time(study, results);
@@ -237,7 +238,7 @@ fn effects_csv(study: &Study, ee: &[EeRow]) -> String {
 }
 
 /// The report's head: what was run, what it cost, what failed.
-fn header(study: &Study, results: &[BTreeMap<CaseId, Outcome>], elapsed: f64) -> String {
+fn header(study: &Study, results: &[BTreeMap<CaseId, Outcome>], tufts: &[u32], elapsed: f64) -> String {
     let mut md = String::new();
     let design = match &study.design {
         Design::OneAtATime => "one at a time".to_owned(),
@@ -252,14 +253,28 @@ fn header(study: &Study, results: &[BTreeMap<CaseId, Outcome>], elapsed: f64) ->
     let _ = writeln!(md, "# Sensitivity of W: {design}\n");
     let pts: Vec<String> = (0..study.points.len()).map(|p| pt(study, p)).collect();
     let _ = writeln!(md, "- Base: {}. Points (rpm/thou): {}.", study.title, pts.join(", "));
-    let _ = writeln!(
-        md,
-        "- {} evaluations × {} cases a point (tufts 0..{} × {} layers), the same tufts and layers at every evaluation.",
-        study.evaluations.len(),
-        study.cases_per_point(),
-        study.tufts,
-        study.layers
-    );
+    if study.sequential.is_none() {
+        let _ = writeln!(
+            md,
+            "- {} evaluations × {} cases a point (tufts 0..{} × {} layers), the same tufts and layers at every evaluation.",
+            study.evaluations.len(),
+            study.cases_per_point(),
+            study.tufts,
+            study.layers
+        );
+    } else {
+        let _ = writeln!(
+            md,
+            "- {} evaluations, sequential: each started at {} cases a point (tufts 0..{} × {} layers){}; the same \
+             tufts and layers at every evaluation. Cases a point: {}.",
+            study.evaluations.len(),
+            study.cases_per_point(),
+            study.tufts,
+            study.layers,
+            study.growth(),
+            study.sizes_text(tufts)
+        );
+    }
     let all: Vec<&Outcome> = results.iter().flat_map(|m| m.values()).collect();
     let failed = all.iter().filter(|o| !o.done).count();
     let core: f64 = all.iter().map(|o| o.seconds).sum();
@@ -296,7 +311,12 @@ fn header(study: &Study, results: &[BTreeMap<CaseId, Outcome>], elapsed: f64) ->
         let _ = writeln!(
             md,
             "| {} | `{}` | {} | {} | {} | {} |",
-            r.input.name, r.input.key, r.low, r.base, r.high, r.input.doc
+            r.input.name,
+            r.input.key,
+            shown(r.low),
+            shown(r.base),
+            shown(r.high),
+            r.input.doc
         );
     }
     md.push('\n');

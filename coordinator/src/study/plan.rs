@@ -15,6 +15,7 @@ use shared::sweep::SweepSpec;
 use super::design::{self, Evaluation, Trajectory};
 use super::evals::{self, CaseId, Outcome, RunOpts};
 use super::inputs::{ranged, RangeArg, Ranged};
+use super::sequential::Sequential;
 use crate::input::bad;
 
 /// The study's plan file in its folder.
@@ -27,7 +28,7 @@ pub const SLURM_SCRIPT: &str = "slurm-array.sh";
 pub const DEFAULT_CASES: u32 = 100;
 
 /// The lines of `study.toml` that give the study's size, not its identity.
-const SIZE_KEYS: [&str; 3] = ["cases_per_point =", "tufts =", "budget ="];
+const SIZE_KEYS: [&str; 5] = ["cases_per_point =", "tufts =", "budget =", "target_se =", "max_cases_per_point ="];
 
 /// Slurm's default `MaxArraySize` less one: the most indices an array may have by default.
 const SLURM_MAX_ARRAY: usize = 1000;
@@ -54,6 +55,10 @@ pub struct StudyArgs {
     pub cases: Option<u32>,
     /// The points (the sweep's when empty).
     pub points: Vec<Point>,
+    /// Grow each evaluation until each of its ΔW is resolved or has an SE at most this, pp.
+    pub target_se: Option<f64>,
+    /// The most cases a point a sequential study grows to (every case of the sweep when absent).
+    pub max_cases: Option<u32>,
     /// Morris trajectories (screening) instead of one at a time.
     pub morris: Option<u32>,
     /// The seed of Morris's trajectories.
@@ -114,12 +119,14 @@ pub struct Study {
     pub inputs: Vec<Ranged>,
     /// The points.
     pub points: Vec<Point>,
-    /// Tufts 0..N at every point, all layers.
+    /// Tufts 0..N at every point, all layers (a sequential study's first size).
     pub tufts: u32,
     /// Layers a tuft.
     pub layers: u32,
     /// One at a time or Morris.
     pub design: Design,
+    /// How a sequential study (`--target-se`) grows.
+    pub sequential: Option<Sequential>,
     /// Every evaluation with its sweep.
     pub evaluations: Vec<(Evaluation, SweepSpec)>,
     /// How each evaluation runs.
@@ -162,12 +169,43 @@ pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
             return Err(bad(format!("--eval {i}: the study has evaluations 0 ..= {}", evaluations.len() - 1)));
         }
     }
+    let sequential = sequential(a, &design, &base, tufts)?;
     let base_hash = shared::sweep::fnv1a64(toml::to_string(&base.config)?.as_bytes());
-    let study = Study { out, title, base_hash, inputs, points, tufts, layers, design, evaluations, opts };
+    let study = Study { out, title, base_hash, inputs, points, tufts, layers, design, sequential, evaluations, opts };
     if !a.dry_run || a.out.is_some() {
         study.check_manifest()?;
     }
     Ok(study)
+}
+
+/// `--target-se` and `--max-cases`, checked: one at a time only, the most at least the first size
+/// and at most the sweep's cases.
+fn sequential(a: &StudyArgs, design: &Design, base: &SweepSpec, tufts: u32) -> anyhow::Result<Option<Sequential>> {
+    let Some(target_se) = a.target_se else {
+        return match a.max_cases {
+            Some(m) => Err(bad(format!("--max-cases {m}: it bounds a sequential study; give --target-se too"))),
+            None => Ok(None),
+        };
+    };
+    if !(target_se.is_finite() && target_se > 0.0) {
+        return Err(bad(format!("--target-se {target_se}: expected an SE > 0 in pp")));
+    }
+    if *design != Design::OneAtATime {
+        return Err(bad(format!(
+            "--target-se {target_se}: only a one-at-a-time study grows sequentially; not with --morris"
+        )));
+    }
+    let (tufts_max, layers) = (base.config.tuft.tufts, base.config.machine.layers);
+    let max = a.max_cases.unwrap_or(tufts_max * layers);
+    if max > tufts_max * layers || max < tufts * layers {
+        return Err(bad(format!(
+            "--max-cases {max}: expected {} ..= {} cases a point (from --cases to the sweep's {tufts_max} tufts × \
+             {layers} layers)",
+            tufts * layers,
+            tufts_max * layers
+        )));
+    }
+    Ok(Some(Sequential { target_se, max_tufts: max.div_ceil(layers) }))
 }
 
 /// `study.toml`: what the study is, so that the same command finds it again.
@@ -178,6 +216,8 @@ struct Manifest<'a> {
     base: String,
     cases_per_point: u32,
     tufts: u32,
+    target_se: Option<f64>,
+    max_cases_per_point: Option<u32>,
     layers: u32,
     points: Vec<String>,
     inputs: Vec<ManifestInput>,
@@ -205,9 +245,9 @@ impl Study {
         self.tufts * self.layers
     }
 
-    /// Cases of one evaluation.
-    pub fn cases_per_eval(&self) -> usize {
-        self.cases_per_point() as usize * self.points.len()
+    /// Cases of one evaluation of tufts 0..`tufts`.
+    pub fn eval_cases(&self, tufts: u32) -> usize {
+        (tufts * self.layers) as usize * self.points.len()
     }
 
     fn manifest_text(&self) -> String {
@@ -223,6 +263,8 @@ impl Study {
             base: format!("{:016x}", self.base_hash),
             cases_per_point: self.cases_per_point(),
             tufts: self.tufts,
+            target_se: self.sequential.map(|q| q.target_se),
+            max_cases_per_point: self.sequential.map(|q| q.max_tufts * self.layers),
             layers: self.layers,
             points: self.points.iter().map(|p| format!("{}/{}", p.speed_rpm, p.gauge_thou)).collect(),
             inputs: self
@@ -308,13 +350,13 @@ impl Study {
 
     /// Each evaluation's (journalled, planned) cases.
     pub fn progress(&self) -> anyhow::Result<Vec<(usize, usize)>> {
-        let total = self.cases_per_eval();
+        let (most, total) = (self.max_tufts(), self.eval_cases(self.max_tufts()));
         if self.out.as_os_str().is_empty() {
             return Ok(vec![(0, total); self.evaluations.len()]);
         }
         self.evaluations
             .iter()
-            .map(|(e, _)| Ok((evals::progress(&evals::paths(&self.out, &e.name).1, self.tufts)?, total)))
+            .map(|(e, _)| Ok((evals::progress(&evals::paths(&self.out, &e.name).1, most)?, total)))
             .collect()
     }
 
@@ -327,7 +369,7 @@ impl Study {
             if done == 0 {
                 continue;
             }
-            if let Ok(map) = evals::outcomes(&self.out, &e.name, spec, &self.opts, &self.points) {
+            if let Ok(map) = evals::outcomes(&self.out, &e.name, spec, self.max_tufts(), &self.points) {
                 for o in map.values().filter(|o| o.done) {
                     sum += o.seconds;
                     n += 1;
@@ -343,7 +385,7 @@ impl Study {
 
     /// (cases in all, cases journalled, the estimated wall time left in seconds, its basis).
     fn estimate(&self, progress: &[(usize, usize)]) -> (usize, usize, f64, String) {
-        let total = self.evaluations.len() * self.cases_per_eval();
+        let total = self.evaluations.len() * self.eval_cases(self.max_tufts());
         let done: usize = progress.iter().map(|p| p.0).sum();
         let (per_case, measured) = self.case_seconds(progress);
         let wall = (total - done.min(total)) as f64 * per_case / self.opts.workers as f64;
@@ -355,7 +397,19 @@ impl Study {
         (total, done, wall, basis)
     }
 
-    /// The wall time the study has left, about, as text.
+    /// How a sequential study grows, for its plan and report ("" when it does not).
+    pub fn growth(&self) -> String {
+        self.sequential.map_or(String::new(), |q| {
+            format!(
+                ", an evaluation growing while one of its ΔW is unresolved with an SE above {} pp, to {} cases a \
+                 point at most",
+                q.target_se,
+                q.max_tufts * self.layers
+            )
+        })
+    }
+
+    /// The wall time the study has left, about (at most for a sequential study), as text.
     pub fn left(&self, progress: &[(usize, usize)]) -> String {
         hours(self.estimate(progress).2)
     }
@@ -394,16 +448,25 @@ impl Study {
         writeln!(o, "study            {design}, on {}", self.title)?;
         let pts: Vec<String> = self.points.iter().map(|p| format!("{}/{}", p.speed_rpm, p.gauge_thou)).collect();
         writeln!(o, "points           {}", pts.join(", "))?;
-        writeln!(o, "cases a point    {} (tufts 0..{} × {} layers)", self.cases_per_point(), self.tufts, self.layers)?;
+        writeln!(
+            o,
+            "cases a point    {} (tufts 0..{} × {} layers){}",
+            self.cases_per_point(),
+            self.tufts,
+            self.layers,
+            self.growth()
+        )?;
         for r in &self.inputs {
-            writeln!(
-                o,
-                "input            {:<14} {:<30} {} .. {} .. {}",
-                r.input.name, r.input.key, r.low, r.base, r.high
-            )?;
+            writeln!(o, "{}", r.plan_line())?;
         }
         writeln!(o, "cases            {done} / {total} journalled, {} evaluations", self.evaluations.len())?;
-        writeln!(o, "left             about {} with {} workers ({basis})", hours(wall), self.opts.workers)?;
+        let most = if self.sequential.is_some() { "at most" } else { "about" };
+        writeln!(o, "left             {most} {} with {} workers ({basis})", hours(wall), self.opts.workers)?;
+        if self.sequential.is_some() {
+            let r = self.round()?;
+            let state = if r.last { "the last: every ΔW resolved, bounded or at the most cases" } else { "running" };
+            writeln!(o, "round            {} ({state}); cases a point: {}", r.index, self.sizes_text(&r.tufts))?;
+        }
         writeln!(o, "index name            cases      values")?;
         for (i, ((e, _), (d, t))) in self.evaluations.iter().zip(progress).enumerate() {
             let values: Vec<String> =
@@ -419,9 +482,18 @@ impl Study {
         Ok(())
     }
 
-    /// Every evaluation's outcomes, in the evaluations' order.
-    pub fn outcomes(&self) -> anyhow::Result<Vec<BTreeMap<CaseId, Outcome>>> {
-        self.evaluations.iter().map(|(e, s)| evals::outcomes(&self.out, &e.name, s, &self.opts, &self.points)).collect()
+    /// Every evaluation's outcomes of its tufts 0..`tufts[i]`, in the evaluations' order.
+    pub fn outcomes(&self, tufts: &[u32]) -> anyhow::Result<Vec<BTreeMap<CaseId, Outcome>>> {
+        self.evaluations
+            .iter()
+            .zip(tufts)
+            .map(|((e, s), &t)| evals::outcomes(&self.out, &e.name, s, t, &self.points))
+            .collect()
+    }
+
+    /// The most tufts an evaluation may have: the first size, or a sequential study's most.
+    pub fn max_tufts(&self) -> u32 {
+        self.sequential.map_or(self.tufts, |q| q.max_tufts)
     }
 }
 

@@ -214,7 +214,7 @@ impl Calibration {
         let e = Evaluation { name: name.clone(), values: values.iter().copied().enumerate().collect() };
         let spec = evals::sweep_of(&self.base, &self.inputs, &e, &self.points)?;
         evals::run(&self.out, &name, &spec, self.cases_per_eval(), &self.opts)?;
-        let outcomes = evals::outcomes(&self.out, &name, &spec, &self.opts, &self.points)?;
+        let outcomes = evals::outcomes(&self.out, &name, &spec, self.opts.tufts, &self.points)?;
         let mut mean = Vec::new();
         let mut se = Vec::new();
         for p in 0..self.points.len() {
@@ -260,11 +260,7 @@ pub fn calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
             c.points.len()
         )?;
         for r in &c.inputs {
-            writeln!(
-                o,
-                "input            {:<14} {:<30} {} .. {} .. {}",
-                r.input.name, r.input.key, r.low, r.base, r.high
-            )?;
+            writeln!(o, "{}", r.plan_line())?;
         }
         writeln!(o, "cases a point    {} (tufts 0..{} × {} layers)", c.tufts * c.layers, c.tufts, c.layers)?;
         writeln!(

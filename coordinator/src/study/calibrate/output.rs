@@ -13,6 +13,7 @@ use super::bootstrap::{Bootstrap, REPLICATES};
 use super::fit::{Interval, NoInterval};
 use super::nelder_mead::Stop;
 use super::{Calibration, Evaluated};
+use crate::study::inputs::shown;
 use crate::study::plan::hours;
 
 /// What the search and the interval gave.
@@ -171,7 +172,12 @@ fn report(c: &Calibration, f: &Fit) -> String {
         let _ = writeln!(
             md,
             "| {} | `{}` | {} .. {} | {} | {}{end} | {se} | {ci} | [{blo:.4}, {bhi:.4}] |",
-            r.input.name, r.input.key, r.low, r.high, r.base, f.best.values[i]
+            r.input.name,
+            r.input.key,
+            shown(r.low),
+            shown(r.high),
+            shown(r.base),
+            shown(f.best.values[i])
         );
     }
     if let Some(b) = f.better {
