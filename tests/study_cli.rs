@@ -385,6 +385,9 @@ fn a_sequential_study_grows_an_evaluation_only_while_one_of_its_effects_wants_ca
         assert_eq!(r["n"], d.len().to_string(), "{e}");
         let mean = d.iter().sum::<f64>() / d.len() as f64;
         assert!((r["dw_pp"].parse::<f64>().unwrap() - mean).abs() < 1e-3, "{e}: {r:?} against {mean}");
+        // Its tufts column counts the tufts its pairs come from, each carded at one evaluation.
+        let with_pairs = (0..n).filter(|&t| paired(&b, &other, t + 1).len() != paired(&b, &other, t).len()).count();
+        assert_eq!(r["tufts"], with_pairs.to_string(), "{e}");
         // It stopped where its effect no longer wanted cases, or at the sweep's 3 tufts.
         assert!(n == 3 || !wanting(&d), "{e} stopped at {n} tufts with ΔW wanting: {d:?}");
         // It grew only if its effect on tuft 0 alone wanted cases.

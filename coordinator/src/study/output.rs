@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use super::analysis::{pairs, Effect, Elementary, Screening};
+use super::analysis::{pair_tufts, pairs, tuft_se, Effect, Elementary, Screening};
 use super::evals::{CaseId, Outcome};
 use super::inputs::shown;
 use super::plan::{hours, Design, Study};
@@ -34,6 +34,10 @@ pub struct OatRow {
     pub value: f64,
     /// The effect.
     pub effect: Effect,
+    /// The tufts its pairs come from.
+    pub tufts: usize,
+    /// Its SE with the tufts as clusters ([`tuft_se`]), from two tufts.
+    pub se_tufts: Option<f64>,
 }
 
 /// Every one-at-a-time effect: evaluation 0 is the base, 1 + 2i and 2 + 2i input i's low and high.
@@ -43,8 +47,13 @@ pub fn one_at_a_time(study: &Study, results: &[BTreeMap<CaseId, Outcome>]) -> Ve
         for (side, value) in [(false, r.low), (true, r.high)] {
             let e = 1 + 2 * i + usize::from(side);
             for point in 0..study.points.len() {
-                let effect = Effect::of(&pairs(&results[0], &results[e], point), r.base, value);
-                rows.push(OatRow { input: i, high: side, point, value, effect });
+                let p = pairs(&results[0], &results[e], point);
+                let effect = Effect::of(&p, r.base, value);
+                let d: Vec<f64> = p.iter().map(|(a, b)| b - a).collect();
+                let t = pair_tufts(&results[0], &results[e], point);
+                let tufts = t.iter().collect::<std::collections::BTreeSet<_>>().len();
+                let se_tufts = tuft_se(&d, &t).map(|c| c.1);
+                rows.push(OatRow { input: i, high: side, point, value, effect, tufts, se_tufts });
             }
         }
     }
@@ -156,7 +165,7 @@ fn write_file(path: &Path, text: &str) -> anyhow::Result<()> {
 fn oat_csv(study: &Study, rows: &[OatRow]) -> String {
     let mut s = String::from(
         "input,key,speed_rpm,gauge_thou,side,value,base_value,n,w_base,w_value,dw_pp,se_pp,ci95_low_pp,ci95_high_pp,\
-         elasticity,elasticity_se,verdict\n",
+         elasticity,elasticity_se,verdict,tufts,se_tufts_pp\n",
     );
     for r in rows {
         let inp = &study.inputs[r.input];
@@ -165,7 +174,7 @@ fn oat_csv(study: &Study, rows: &[OatRow]) -> String {
         let (el, el_se) = e.elasticity.map_or((None, None), |(a, b)| (Some(a), Some(b)));
         let _ = writeln!(
             s,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             inp.input.name,
             inp.input.key,
             p.speed_rpm,
@@ -182,7 +191,9 @@ fn oat_csv(study: &Study, rows: &[OatRow]) -> String {
             opt(e.dw.ci95_high),
             opt(el),
             opt(el_se),
-            e.verdict()
+            e.verdict(),
+            r.tufts,
+            opt(r.se_tufts)
         );
     }
     s
@@ -356,7 +367,16 @@ fn oat_report(study: &Study, rows: &[OatRow], md: &mut String) {
         md.push('\n');
     }
     let _ = writeln!(md, "\n## Elasticities (ΔW / W) / (Δx / x)\n");
-    let _ = writeln!(md, "| input | point | side | n | W base | ΔW pp | 95 % interval | elasticity | verdict |\n|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(
+        md,
+        "SE by tuft: the SE of ΔW with each tuft a cluster (cluster-robust, from two tufts): above the cases' SE where \
+         the input's effect differs from tuft to tuft, which the cases' SE does not see.\n"
+    );
+    let _ = writeln!(
+        md,
+        "| input | point | side | n | tufts | W base | ΔW pp | 95 % interval | SE by tuft | elasticity | verdict |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|"
+    );
     for (i, _) in &rank {
         for r in rows.iter().filter(|r| r.input == *i) {
             let e = &r.effect;
@@ -367,14 +387,16 @@ fn oat_report(study: &Study, rows: &[OatRow], md: &mut String) {
             let el = e.elasticity.map_or("–".into(), |(a, s)| format!("{a:+.3} ± {s:.3}"));
             let _ = writeln!(
                 md,
-                "| {} | {} | {} ({}) | {} | {:.1} | {} | {ci} | {el} | {} |",
+                "| {} | {} | {} ({}) | {} | {} | {:.1} | {} | {ci} | {} | {el} | {} |",
                 study.inputs[*i].input.name,
                 pt(study, r.point),
                 if r.high { "high" } else { "low" },
-                r.value,
+                shown(r.value),
                 e.n,
+                r.tufts,
                 e.w_base,
                 pm(e),
+                r.se_tufts.map_or("–".into(), |s| format!("{s:.1}")),
                 e.verdict()
             );
         }
