@@ -34,6 +34,12 @@ pub struct PointSummary {
     pub broken: usize,
     /// W over the finished cases, %.
     pub w: Summary,
+    /// Tufts with a finished case.
+    pub tufts: usize,
+    /// The SE of mean W with each tuft a cluster (`shared::stats::cluster_se`; `None` below two
+    /// tufts): a tuft's layers share its fibres, so `w.se`, which treats the cases as
+    /// independent, can be too small.
+    pub se_tufts: Option<f64>,
     /// Mean W per layer, ascending by layer (layers with no finished case are left out).
     pub layers: Vec<LayerMean>,
 }
@@ -47,12 +53,21 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
         carded: usize,
         broken: usize,
         w: Vec<f64>,
+        tuft: Vec<u32>,
         layers: BTreeMap<u32, Vec<f64>>,
     }
     let mut acc: Vec<Acc> = run
         .points
         .iter()
-        .map(|_| Acc { cases: 0, failed: 0, carded: 0, broken: 0, w: Vec::new(), layers: BTreeMap::new() })
+        .map(|_| Acc {
+            cases: 0,
+            failed: 0,
+            carded: 0,
+            broken: 0,
+            w: Vec::new(),
+            tuft: Vec::new(),
+            layers: BTreeMap::new(),
+        })
         .collect();
     for case in &run.cases {
         let Some(a) = acc.get_mut(case.point as usize) else {
@@ -72,6 +87,7 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
         a.carded += usize::from(s.carded);
         a.broken += usize::from(s.is_broken());
         a.w.push(s.w_percent);
+        a.tuft.push(case.tuft);
         a.layers.entry(case.layer).or_default().push(s.w_percent);
     }
     Ok(run
@@ -85,6 +101,8 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
             carded: a.carded,
             broken: a.broken,
             w: Summary::of(&a.w),
+            tufts: a.tuft.iter().collect::<std::collections::BTreeSet<_>>().len(),
+            se_tufts: shared::stats::cluster_se(&a.w, &a.tuft).map(|c| c.1),
             layers: a
                 .layers
                 .iter()

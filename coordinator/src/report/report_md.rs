@@ -114,19 +114,22 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
     let _ = writeln!(out, "## Summary\n");
     let _ = writeln!(
         out,
-        "W in %, over the finished cases; the interval is Student t, 95 %. Exact values: `{}`, `{}`.\n",
+        "W in %, over the finished cases; the interval is Student t, 95 %, from the cases' se. se by tuft is the \
+         SE with each tuft a cluster: a tuft's layers share its fibres, and where it is the larger, the cases' se \
+         and interval are too narrow. Exact values: `{}`, `{}`.\n",
         files::SUMMARY_CSV,
         files::SUMMARY_JSON
     );
     let _ = writeln!(
         out,
-        "| speed (rpm) | gauge (thou) | series | cases | failed | carded | broken | mean W | sd | se | 95 % interval |"
+        "| speed (rpm) | gauge (thou) | series | cases | failed | carded | broken | mean W | sd | se | 95 % interval | \
+         tufts | se by tuft |"
     );
-    let _ = writeln!(out, "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|");
+    let _ = writeln!(out, "|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|");
     for p in points {
         let _ = writeln!(
             out,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} – {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} – {} | {} | {} |",
             p.point.at.speed_rpm,
             p.point.at.gauge_thou,
             p.point.series.join(", "),
@@ -139,6 +142,8 @@ pub(super) fn render(run: &RunResults, points: &[PointSummary], comparison: Opti
             r(p.w.se, 3),
             r(p.w.ci95_low, 3),
             r(p.w.ci95_high, 3),
+            p.tufts,
+            r(p.se_tufts, 3),
         );
     }
     out.push('\n');

@@ -4,7 +4,7 @@
 use super::{fmt_opt, PointSummary};
 
 /// The columns of `summary.csv`.
-pub(super) const HEADER: [&str; 12] = [
+pub(super) const HEADER: [&str; 14] = [
     "speed_rpm",
     "gauge_thou",
     "series",
@@ -17,6 +17,8 @@ pub(super) const HEADER: [&str; 12] = [
     "se_w",
     "ci95_low",
     "ci95_high",
+    "tufts",
+    "se_w_tufts",
 ];
 
 /// Renders `summary.csv`.
@@ -37,6 +39,8 @@ pub(super) fn render(points: &[PointSummary]) -> anyhow::Result<Vec<u8>> {
             fmt_opt(p.w.se),
             fmt_opt(p.w.ci95_low),
             fmt_opt(p.w.ci95_high),
+            p.tufts.to_string(),
+            fmt_opt(p.se_tufts),
         ])?;
     }
     w.into_inner().map_err(|e| anyhow::anyhow!("summary.csv: {}", e.error()))

@@ -35,6 +35,8 @@ struct PointJson<'a> {
     se_w: Option<f64>,
     ci95_low: Option<f64>,
     ci95_high: Option<f64>,
+    tufts: usize,
+    se_w_tufts: Option<f64>,
     /// `[layer, mean_w, n]`.
     layers: Vec<(u32, f64, usize)>,
 }
@@ -95,6 +97,8 @@ pub(super) fn render(
                 se_w: p.w.se,
                 ci95_low: p.w.ci95_low,
                 ci95_high: p.w.ci95_high,
+                tufts: p.tufts,
+                se_w_tufts: p.se_tufts,
                 layers: p.layers.iter().map(|l| (l.layer, l.mean_w, l.n)).collect(),
             })
             .collect(),

@@ -147,7 +147,10 @@ fn summary_csv_rows_hold_the_statistics() {
     write_all(dir.path(), &made_up()).expect("written");
     let text = read(dir.path(), files::SUMMARY_CSV);
     let lines: Vec<&str> = text.lines().collect();
-    assert_eq!(lines[0], "speed_rpm,gauge_thou,series,cases,failed,carded,broken,mean_w,sd_w,se_w,ci95_low,ci95_high");
+    assert_eq!(
+        lines[0],
+        "speed_rpm,gauge_thou,series,cases,failed,carded,broken,mean_w,sd_w,se_w,ci95_low,ci95_high,tufts,se_w_tufts"
+    );
     assert_eq!(lines.len(), 5);
     assert!(lines[1].starts_with("500,8,speed,4,0,2,0,25,"), "{}", lines[1]);
     assert!(lines[2].starts_with("600,8,speed,4,0,2,1,35,"), "{}", lines[2]);
@@ -158,6 +161,12 @@ fn summary_csv_rows_hold_the_statistics() {
     let fields: Vec<&str> = lines[4].split(',').collect();
     assert_eq!(fields[9].parse::<f64>().ok(), points[3].w.se);
     assert_eq!(fields[11].parse::<f64>().ok(), points[3].w.ci95_high);
+    // 600/8 is tuft 0 at 30, 30 and tuft 1 at 40, 40: by tuft, the SE of the means 30 and 40, 5,
+    // where the cases' SE, which takes the four as independent, is 2.89.
+    let fields: Vec<&str> = lines[2].split(',').collect();
+    assert_eq!(fields[12], "2");
+    assert!((fields[13].parse::<f64>().unwrap() - 5.0).abs() < 1e-12, "{}", lines[2]);
+    assert!((fields[9].parse::<f64>().unwrap() - 2.886751345948129).abs() < 1e-9, "{}", lines[2]);
 }
 
 #[test]

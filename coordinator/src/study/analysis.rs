@@ -31,23 +31,6 @@ pub fn pair_tufts(a: &BTreeMap<CaseId, Outcome>, b: &BTreeMap<CaseId, Outcome>, 
     paired(a, b, point).map(|(id, _, _)| id.1).collect()
 }
 
-/// The SE of the mean of `d` with each tuft a cluster, and the tufts G: the cluster-robust
-/// (CR1) estimator √(G / (G − 1) · Σ_g (Σ_{i∈g} (d_i − d̄))²) / n, which holds when the layers of
-/// one tuft are not independent (they share its fibres); `None` below two tufts.
-pub fn tuft_se(d: &[f64], tufts: &[u32]) -> Option<(usize, f64)> {
-    let n = d.len();
-    let mean = d.iter().sum::<f64>() / n.max(1) as f64;
-    let mut sums: BTreeMap<u32, f64> = BTreeMap::new();
-    for (&x, &t) in d.iter().zip(tufts) {
-        *sums.entry(t).or_default() += x - mean;
-    }
-    let g = sums.len();
-    (g >= 2).then(|| {
-        let ss: f64 = sums.values().map(|s| s * s).sum();
-        (g, (g as f64 / (g as f64 - 1.0) * ss).sqrt() / n as f64)
-    })
-}
-
 /// One input's effect at one point and one side of its range.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Effect {
@@ -207,17 +190,6 @@ mod tests {
         let f = Effect::of(&flat, 1.0, 0.9);
         assert!(!f.resolved() && f.verdict().starts_with("within ±0."), "{}", f.verdict());
         assert_eq!(Effect::of(&[], 1.0, 2.0).verdict(), "too few pairs");
-    }
-
-    #[test]
-    fn the_tuft_se_is_the_spread_of_the_tufts_means() {
-        // Tuft means 1 and 3: their SD √2 over √2 tufts, 1.
-        let (g, se) = tuft_se(&[1.0, 1.0, 3.0, 3.0], &[0, 0, 1, 1]).unwrap();
-        assert_eq!(g, 2);
-        assert!((se - 1.0).abs() < 1e-12, "{se}");
-        // Equal tuft means: no tuft component, whatever the spread within.
-        assert!(tuft_se(&[0.0, 4.0, 1.0, 3.0], &[0, 0, 1, 1]).unwrap().1.abs() < 1e-12);
-        assert_eq!(tuft_se(&[1.0, 2.0], &[0, 0]), None);
     }
 
     #[test]

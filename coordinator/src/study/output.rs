@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use super::analysis::{pair_tufts, pairs, tuft_se, Effect, Elementary, Screening};
+use super::analysis::{pair_tufts, pairs, Effect, Elementary, Screening};
 use super::evals::{CaseId, Outcome};
 use super::inputs::shown;
 use super::plan::{hours, Design, Study};
@@ -36,7 +36,7 @@ pub struct OatRow {
     pub effect: Effect,
     /// The tufts its pairs come from.
     pub tufts: usize,
-    /// Its SE with the tufts as clusters ([`tuft_se`]), from two tufts.
+    /// Its SE with the tufts as clusters (`shared::stats::cluster_se`), from two tufts.
     pub se_tufts: Option<f64>,
 }
 
@@ -52,7 +52,7 @@ pub fn one_at_a_time(study: &Study, results: &[BTreeMap<CaseId, Outcome>]) -> Ve
                 let d: Vec<f64> = p.iter().map(|(a, b)| b - a).collect();
                 let t = pair_tufts(&results[0], &results[e], point);
                 let tufts = t.iter().collect::<std::collections::BTreeSet<_>>().len();
-                let se_tufts = tuft_se(&d, &t).map(|c| c.1);
+                let se_tufts = shared::stats::cluster_se(&d, &t).map(|c| c.1);
                 rows.push(OatRow { input: i, high: side, point, value, effect, tufts, se_tufts });
             }
         }

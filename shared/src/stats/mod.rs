@@ -11,9 +11,12 @@
 //! - [`deviation`] — simulated against measured: mean absolute error (absolute and relative),
 //!   RMSE, largest deviation.
 //! - [`quantile`] — sample quantiles (median, p95) by linear interpolation.
+//! - [`cluster`] — the SE of a mean over clusters that need not be independent within (the
+//!   cases of one tuft).
 //!
 //! Undefined results (too few values, zero variance, non-finite input) are `None`, never NaN.
 
+pub mod cluster;
 pub mod correlation;
 pub mod deviation;
 pub mod quantile;
@@ -21,6 +24,7 @@ pub mod special;
 pub mod student_t;
 pub mod summary;
 
+pub use cluster::cluster_se;
 pub use correlation::{pearson, ranks, spearman, Pearson};
 pub use deviation::{deviations, Deviations, LargestDeviation};
 pub use quantile::quantile_sorted;
