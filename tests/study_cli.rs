@@ -411,6 +411,23 @@ fn a_sequential_study_grows_an_evaluation_only_while_one_of_its_effects_wants_ca
     let o = study(&base, &out, &[&args[..], &["--dry-run"]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(String::from_utf8_lossy(&o.stdout).contains("(the last:"), "{}", String::from_utf8_lossy(&o.stdout));
+
+    // As a Slurm array would: each evaluation alone (`--eval I`, round 0), then the command
+    // without --eval runs the rounds left and writes the same table.
+    let arr = t.join("array");
+    for i in 0..5 {
+        let o = study(&base, &arr, &[&args[..], &["--eval", &i.to_string()]].concat());
+        assert!(o.status.success(), "--eval {i}: {}", stderr(&o));
+    }
+    let o = study(&base, &arr, &[&args[..], &["--dry-run"]].concat());
+    let plan = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(plan.contains("round            1 (running)"), "{plan}");
+    assert!(!arr.join("sensitivity.csv").exists(), "--eval wrote the results");
+    study_ok(&base, &arr, &args);
+    assert_eq!(
+        std::fs::read(arr.join("sensitivity.csv")).unwrap(),
+        std::fs::read(out.join("sensitivity.csv")).unwrap()
+    );
 }
 
 /// Two points of the small model, for a calibration.
