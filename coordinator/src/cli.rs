@@ -331,94 +331,11 @@ enum StudyCommand {
     /// W's response to each input at a low and a high value around the base (one at a time), or
     /// Morris's screening (--morris R), on the same tufts and layers at every value; each
     /// evaluation a sweep journalled under --out/evals, so the same command resumes.
-    Sensitivity {
-        /// The base sweep (TOML): its configuration, and its points without --points; the
-        /// embedded default otherwise.
-        sweep: Option<PathBuf>,
-        /// The study's folder.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// The inputs, comma-separated (mu, kappa, fibres, box, K, grip, lx_slope, bend, gap,
-        /// tooth_spacing, tip_radius, or their configuration keys) [default: all].
-        #[arg(long, value_delimiter = ',')]
-        params: Vec<String>,
-        /// An input's low and high value instead of its default range, NAME=LO,HI; repeatable.
-        #[arg(long = "range", value_name = "NAME=LO,HI")]
-        ranges: Vec<crate::study::RangeArg>,
-        /// Cases a point at least: whole tufts of all the sweep's layers (100 = tufts 0 and 1)
-        /// [default: 100, or every case of a smaller sweep].
-        #[arg(long)]
-        cases: Option<u32>,
-        /// The points, SPEED/GAUGE comma-separated (e.g. 500/8,900/8,700/16) [default: the
-        /// sweep's].
-        #[arg(long, value_delimiter = ',', value_parser = crate::study::parse_point)]
-        points: Vec<shared::config::Point>,
-        /// Sequential: start every evaluation at --cases and grow one, by whole tufts, while one
-        /// of its ΔW is unresolved with an SE above this, pp (one at a time only).
-        #[arg(long, value_name = "PP")]
-        target_se: Option<f64>,
-        /// The most cases a point a sequential study grows to [default: every case of the sweep].
-        #[arg(long)]
-        max_cases: Option<u32>,
-        /// Morris screening with this many trajectories instead of one at a time.
-        #[arg(long, value_parser = clap::value_parser!(u32).range(2..=1000))]
-        morris: Option<u32>,
-        /// The seed of Morris's trajectories.
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Worker processes [default: the number of cores].
-        #[arg(long, value_parser = input::workers)]
-        workers: Option<usize>,
-        /// Print the plan, each evaluation's state and the cost; run nothing, write nothing.
-        #[arg(long)]
-        dry_run: bool,
-        /// Run evaluation I only (0-based; what each task of --out/slurm-array.sh runs).
-        #[arg(long)]
-        eval: Option<usize>,
-        /// Retries of a failed case before it is recorded as failed.
-        #[arg(long, default_value_t = 2, value_parser = input::max_retries)]
-        max_retries: u32,
-        /// Each case's time limit, minutes.
-        #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
-        lease_minutes: f64,
-    },
+    Sensitivity(crate::study::StudyArgs),
     /// The inputs that bring the simulated point means closest to measured W: Nelder–Mead within
     /// a budget of evaluations, each a sweep at the measured points on the same tufts and layers
     /// (journalled under --out/evals, so the same command resumes), and the fit's interval.
-    Calibrate {
-        /// The base sweep (TOML): its configuration; the embedded default otherwise.
-        sweep: Option<PathBuf>,
-        /// The study's folder.
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Measured W (CSV: speed_rpm, gauge_thou, w_percent, optionally sd).
-        #[arg(long)]
-        measured: PathBuf,
-        /// The inputs to fit, comma-separated (as `study sensitivity --params`).
-        #[arg(long, value_delimiter = ',', required = true)]
-        params: Vec<String>,
-        /// An input's range instead of its default, NAME=LO,HI; repeatable.
-        #[arg(long = "range", value_name = "NAME=LO,HI")]
-        ranges: Vec<crate::study::RangeArg>,
-        /// Cases a point at least: whole tufts of all the sweep's layers [default: 50].
-        #[arg(long)]
-        cases: Option<u32>,
-        /// Evaluations at most, the 2 × inputs of the interval included.
-        #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
-        budget: u32,
-        /// Worker processes [default: the number of cores].
-        #[arg(long, value_parser = input::workers)]
-        workers: Option<usize>,
-        /// Print the plan and the cost; run nothing, write nothing.
-        #[arg(long)]
-        dry_run: bool,
-        /// Retries of a failed case before it is recorded as failed.
-        #[arg(long, default_value_t = 2, value_parser = input::max_retries)]
-        max_retries: u32,
-        /// Each case's time limit, minutes.
-        #[arg(long, default_value_t = 30.0, value_parser = input::lease_minutes)]
-        lease_minutes: f64,
-    },
+    Calibrate(crate::study::CalibrateArgs),
 }
 
 /// The `--method` values.
@@ -499,70 +416,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                 cases: cases.as_deref(),
             })
         }
-        Command::Study {
-            command:
-                StudyCommand::Sensitivity {
-                    sweep,
-                    out,
-                    params,
-                    ranges,
-                    cases,
-                    points,
-                    target_se,
-                    max_cases,
-                    morris,
-                    seed,
-                    workers,
-                    dry_run,
-                    eval,
-                    max_retries,
-                    lease_minutes,
-                },
-        } => crate::study::sensitivity(&crate::study::StudyArgs {
-            sweep,
-            out,
-            params,
-            ranges,
-            cases,
-            points,
-            target_se,
-            max_cases,
-            morris,
-            seed,
-            workers,
-            dry_run,
-            eval,
-            max_retries,
-            lease_minutes,
-        }),
-        Command::Study {
-            command:
-                StudyCommand::Calibrate {
-                    sweep,
-                    out,
-                    measured,
-                    params,
-                    ranges,
-                    cases,
-                    budget,
-                    workers,
-                    dry_run,
-                    max_retries,
-                    lease_minutes,
-                },
-        } => crate::study::calibrate(&crate::study::CalibrateArgs {
-            sweep,
-            out,
-            measured,
-            params,
-            ranges,
-            cases,
-            budget,
-            workers,
-            dry_run,
-            max_retries,
-            lease_minutes,
-        }),
+        Command::Study { command: StudyCommand::Sensitivity(args) } => crate::study::sensitivity(&args),
+        Command::Study { command: StudyCommand::Calibrate(args) } => crate::study::calibrate(&args),
         Command::Compare { a, against, within } => {
             crate::compare_cmd::run(&crate::compare_cmd::Plan { a, b: against, within })
         }

@@ -56,6 +56,23 @@ pub fn sweep_of(base: &SweepSpec, inputs: &[Ranged], e: &Evaluation, points: &[P
     Ok(spec)
 }
 
+/// The flags of both studies that say how their evaluations run.
+#[derive(clap::Args, Clone, Debug)]
+pub struct EvalFlags {
+    /// Worker processes [default: the number of cores].
+    #[arg(long, value_parser = crate::input::workers)]
+    pub workers: Option<usize>,
+    /// Print the plan, each evaluation's state and the cost; run nothing, write nothing.
+    #[arg(long)]
+    pub dry_run: bool,
+    /// Retries of a failed case before it is recorded as failed.
+    #[arg(long, default_value_t = 2, value_parser = crate::input::max_retries)]
+    pub max_retries: u32,
+    /// Each case's time limit, minutes.
+    #[arg(long, default_value_t = 30.0, value_parser = crate::input::lease_minutes)]
+    pub lease_minutes: f64,
+}
+
 /// How the evaluations run.
 #[derive(Clone, Debug)]
 pub struct RunOpts {
@@ -70,16 +87,9 @@ pub struct RunOpts {
 }
 
 impl RunOpts {
-    /// The options of a study's evaluations: `workers` (the number of cores when `None`), the
-    /// tufts `cases` (at least `default` a point, or every case of a smaller sweep) needs.
-    pub fn new(
-        workers: Option<usize>,
-        cases: Option<u32>,
-        default: u32,
-        base: &SweepSpec,
-        max_retries: u32,
-        lease_minutes: f64,
-    ) -> anyhow::Result<Self> {
+    /// The options of a study's evaluations: `flags` (the number of cores without `--workers`),
+    /// the tufts `cases` (at least `default` a point, or every case of a smaller sweep) needs.
+    pub fn new(flags: &EvalFlags, cases: Option<u32>, default: u32, base: &SweepSpec) -> anyhow::Result<Self> {
         let (tufts_max, layers) = (base.config.tuft.tufts, base.config.machine.layers);
         let most = tufts_max * layers;
         let cases = cases.unwrap_or(default.min(most));
@@ -88,8 +98,13 @@ impl RunOpts {
                 "--cases {cases}: expected 1 ..= {most} cases a point (the sweep's {tufts_max} tufts × {layers} layers)"
             )));
         }
-        let workers = workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-        Ok(Self { workers, tufts: cases.div_ceil(layers), max_retries, lease_minutes })
+        let workers = flags.workers.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        Ok(Self {
+            workers,
+            tufts: cases.div_ceil(layers),
+            max_retries: flags.max_retries,
+            lease_minutes: flags.lease_minutes,
+        })
     }
 }
 

@@ -22,9 +22,7 @@ mod sequential;
 
 pub use calibrate::{calibrate, CalibrateArgs};
 pub use evals::EVALS_DIR;
-pub use inputs::RangeArg;
-pub use plan::MANIFEST;
-pub use plan::{parse_point, StudyArgs};
+pub use plan::{StudyArgs, MANIFEST};
 
 use std::time::Instant;
 
@@ -35,7 +33,7 @@ use evals::RunOpts;
 pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
     let study = plan::plan(args)?;
     let progress = study.progress()?;
-    if args.dry_run {
+    if args.run.dry_run {
         return study.print(&progress);
     }
     let start = Instant::now();

@@ -13,7 +13,7 @@ use shared::config::{Point, GAUGE_RANGE, SPEED_RANGE};
 use shared::sweep::SweepSpec;
 
 use super::design::{self, Evaluation, Trajectory};
-use super::evals::{self, CaseId, Outcome, RunOpts};
+use super::evals::{self, CaseId, EvalFlags, Outcome, RunOpts};
 use super::inputs::{ranged, RangeArg, Ranged};
 use super::sequential::Sequential;
 use crate::input::bad;
@@ -40,39 +40,49 @@ pub const DEFAULT_CASE_SECONDS: f64 = 5.4;
 /// A study that would take longer than this here says so before it starts, s.
 const LONG_STUDY_SECONDS: f64 = 3.0 * 3600.0;
 
-/// `tuftsweep study sensitivity`'s raw arguments.
-#[derive(Clone, Debug)]
+/// `tuftsweep study sensitivity`'s arguments (its command line).
+#[derive(clap::Args, Clone, Debug)]
 pub struct StudyArgs {
-    /// The base sweep (its configuration; its points when `points` is empty).
+    /// The base sweep (TOML): its configuration, and its points without --points; the
+    /// embedded default otherwise.
     pub sweep: Option<PathBuf>,
     /// The study's folder.
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    /// The inputs (every one when empty).
+    /// The inputs, comma-separated (mu, kappa, fibres, box, K, grip, lx_slope, bend, gap,
+    /// tooth_spacing, tip_radius, or their configuration keys) [default: all].
+    #[arg(long, value_delimiter = ',')]
     pub params: Vec<String>,
-    /// Ranges given instead of the defaults.
+    /// An input's low and high value instead of its default range, NAME=LO,HI; repeatable.
+    #[arg(long = "range", value_name = "NAME=LO,HI")]
     pub ranges: Vec<RangeArg>,
-    /// Cases a point at least (whole tufts of all layers); [`DEFAULT_CASES`] or all when absent.
+    /// Cases a point at least: whole tufts of all the sweep's layers (100 = tufts 0 and 1)
+    /// [default: 100, or every case of a smaller sweep].
+    #[arg(long)]
     pub cases: Option<u32>,
-    /// The points (the sweep's when empty).
+    /// The points, SPEED/GAUGE comma-separated (e.g. 500/8,900/8,700/16) [default: the
+    /// sweep's].
+    #[arg(long, value_delimiter = ',', value_parser = parse_point)]
     pub points: Vec<Point>,
-    /// Grow each evaluation until each of its ΔW is resolved or has an SE at most this, pp.
+    /// Sequential: start every evaluation at --cases and grow one, by whole tufts, while one
+    /// of its ΔW is unresolved with an SE above this, pp (one at a time only).
+    #[arg(long, value_name = "PP")]
     pub target_se: Option<f64>,
-    /// The most cases a point a sequential study grows to (every case of the sweep when absent).
+    /// The most cases a point a sequential study grows to [default: every case of the sweep].
+    #[arg(long)]
     pub max_cases: Option<u32>,
-    /// Morris trajectories (screening) instead of one at a time.
+    /// Morris screening with this many trajectories instead of one at a time.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(2..=1000))]
     pub morris: Option<u32>,
     /// The seed of Morris's trajectories.
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Worker processes.
-    pub workers: Option<usize>,
-    /// Print the plan and its cost, run nothing.
-    pub dry_run: bool,
-    /// Run only this evaluation (0-based).
+    /// Run evaluation I only (0-based; what each task of --out/slurm-array.sh runs).
+    #[arg(long)]
     pub eval: Option<usize>,
-    /// Retries of a failed case.
-    pub max_retries: u32,
-    /// Each case's time limit, minutes.
-    pub lease_minutes: f64,
+    /// How the evaluations run.
+    #[command(flatten)]
+    pub run: EvalFlags,
 }
 
 /// `SPEED/GAUGE` (`500/8`), for `--points`.
@@ -136,7 +146,7 @@ pub struct Study {
 /// Reads and checks everything; nothing is written.
 pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
     let (base, _, title) = crate::run_cmd::load_sweep(a.sweep.as_deref())?;
-    let out = evals::study_folder(a.out.as_deref(), a.dry_run)?;
+    let out = evals::study_folder(a.out.as_deref(), a.run.dry_run)?;
     let inputs = ranged(&a.params, &a.ranges, &base.config).map_err(bad)?;
     let points = if a.points.is_empty() {
         base.plan(Some(1), Some(1)).map_err(|e| bad(e.to_string()))?.points.iter().map(|p| p.at).collect()
@@ -150,7 +160,7 @@ pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
         }
         seen
     };
-    let opts = RunOpts::new(a.workers, a.cases, DEFAULT_CASES, &base, a.max_retries, a.lease_minutes)?;
+    let opts = RunOpts::new(&a.run, a.cases, DEFAULT_CASES, &base)?;
     let (tufts, layers) = (opts.tufts, base.config.machine.layers);
     let design = match a.morris {
         None => Design::OneAtATime,
@@ -172,7 +182,7 @@ pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
     let sequential = sequential(a, &design, &base, tufts)?;
     let base_hash = shared::sweep::fnv1a64(toml::to_string(&base.config)?.as_bytes());
     let study = Study { out, title, base_hash, inputs, points, tufts, layers, design, sequential, evaluations, opts };
-    if !a.dry_run || a.out.is_some() {
+    if !a.run.dry_run || a.out.is_some() {
         study.check_manifest()?;
     }
     Ok(study)

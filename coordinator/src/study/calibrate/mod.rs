@@ -21,7 +21,7 @@ use shared::stats::Summary;
 use shared::sweep::SweepSpec;
 
 use super::design::Evaluation;
-use super::evals::{self, RunOpts};
+use super::evals::{self, EvalFlags, RunOpts};
 use super::inputs::{ranged, RangeArg, Ranged};
 use super::plan::{check_manifest, hours, write_manifest, DEFAULT_CASE_SECONDS};
 use crate::input::{bad, output_folder};
@@ -38,31 +38,32 @@ const TOL: f64 = 0.01;
 /// The central differences' half step on the unit range.
 const H: f64 = 0.1;
 
-/// `tuftsweep study calibrate`'s raw arguments.
-#[derive(Clone, Debug)]
+/// `tuftsweep study calibrate`'s arguments (its command line).
+#[derive(clap::Args, Clone, Debug)]
 pub struct CalibrateArgs {
-    /// The base sweep (its configuration).
+    /// The base sweep (TOML): its configuration; the embedded default otherwise.
     pub sweep: Option<PathBuf>,
     /// The study's folder.
+    #[arg(long)]
     pub out: Option<PathBuf>,
-    /// The measured W.
+    /// Measured W (CSV: speed_rpm, gauge_thou, w_percent, optionally sd).
+    #[arg(long)]
     pub measured: PathBuf,
-    /// The inputs to fit.
+    /// The inputs to fit, comma-separated (as `study sensitivity --params`).
+    #[arg(long, value_delimiter = ',', required = true)]
     pub params: Vec<String>,
-    /// Their ranges instead of the defaults.
+    /// An input's range instead of its default, NAME=LO,HI; repeatable.
+    #[arg(long = "range", value_name = "NAME=LO,HI")]
     pub ranges: Vec<RangeArg>,
-    /// Cases a point at least (whole tufts).
+    /// Cases a point at least: whole tufts of all the sweep's layers [default: 50].
+    #[arg(long)]
     pub cases: Option<u32>,
-    /// Evaluations at most, the interval's included.
+    /// Evaluations at most, the 2 × inputs of the interval included.
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub budget: u32,
-    /// Worker processes.
-    pub workers: Option<usize>,
-    /// Print the plan and the cost, run nothing.
-    pub dry_run: bool,
-    /// Retries of a failed case.
-    pub max_retries: u32,
-    /// Each case's time limit, minutes.
-    pub lease_minutes: f64,
+    /// How the evaluations run.
+    #[command(flatten)]
+    pub run: EvalFlags,
 }
 
 /// A checked calibration.
@@ -114,7 +115,7 @@ pub struct Evaluated {
 /// Reads and checks everything; nothing is written.
 pub fn plan(a: &CalibrateArgs) -> anyhow::Result<Calibration> {
     let (base, _, title) = crate::run_cmd::load_sweep(a.sweep.as_deref())?;
-    let out = evals::study_folder(a.out.as_deref(), a.dry_run)?;
+    let out = evals::study_folder(a.out.as_deref(), a.run.dry_run)?;
     if a.params.is_empty() {
         return Err(bad("--params: name the inputs to fit (e.g. --params mu,kappa)".to_owned()));
     }
@@ -143,7 +144,7 @@ pub fn plan(a: &CalibrateArgs) -> anyhow::Result<Calibration> {
             2 * k
         )));
     }
-    let opts = RunOpts::new(a.workers, a.cases, DEFAULT_CASES, &base, a.max_retries, a.lease_minutes)?;
+    let opts = RunOpts::new(&a.run, a.cases, DEFAULT_CASES, &base)?;
     let (tufts, layers) = (opts.tufts, base.config.machine.layers);
     // Every evaluation's sweep is the base's with some inputs set (each value checked by
     // `ranged`): the base's is built here, so that a measured point the sweep cannot run is
@@ -248,7 +249,7 @@ pub fn calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
     let c = plan(a)?;
     let per_case = DEFAULT_CASE_SECONDS;
     let most = c.budget as f64 * c.cases_per_eval() as f64 * per_case / c.opts.workers as f64;
-    if a.dry_run {
+    if a.run.dry_run {
         use std::io::Write as _;
         let mut o = std::io::stdout().lock();
         writeln!(
