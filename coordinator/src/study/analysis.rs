@@ -84,6 +84,24 @@ impl Effect {
     }
 }
 
+/// One row of the one-at-a-time table: input `input` at side `high` (else low), point `point`.
+pub struct OatRow {
+    /// Index into the study's inputs.
+    pub input: usize,
+    /// The high end of its range (else the low).
+    pub high: bool,
+    /// Index into the study's points.
+    pub point: usize,
+    /// Its value.
+    pub value: f64,
+    /// The effect.
+    pub effect: Effect,
+    /// The tufts its pairs come from.
+    pub tufts: usize,
+    /// Its SE with the tufts as clusters (`shared::stats::cluster_se`), from two tufts.
+    pub se_tufts: Option<f64>,
+}
+
 /// One elementary effect of Morris's: an input's step on one trajectory at one point.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Elementary {

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 
-use super::analysis::{pair_tufts, pairs, Effect, Elementary, Screening};
+use super::analysis::{pair_tufts, pairs, Effect, Elementary, OatRow, Screening};
 use super::evals::{CaseId, Outcome};
 use super::inputs::shown;
 use super::plan::{hours, Design, Study};
@@ -21,24 +21,6 @@ pub const MORRIS_CSV: &str = "morris.csv";
 pub const MORRIS_EFFECTS_CSV: &str = "morris-effects.csv";
 /// The report.
 pub const REPORT_MD: &str = "report.md";
-
-/// One row of the one-at-a-time table: input `input` at side `high` (else low), point `point`.
-pub struct OatRow {
-    /// Index into the study's inputs.
-    pub input: usize,
-    /// The high end of its range (else the low).
-    pub high: bool,
-    /// Index into the study's points.
-    pub point: usize,
-    /// Its value.
-    pub value: f64,
-    /// The effect.
-    pub effect: Effect,
-    /// The tufts its pairs come from.
-    pub tufts: usize,
-    /// Its SE with the tufts as clusters (`shared::stats::cluster_se`), from two tufts.
-    pub se_tufts: Option<f64>,
-}
 
 /// Every one-at-a-time effect: evaluation 0 is the base, 1 + 2i and 2 + 2i input i's low and high.
 pub fn one_at_a_time(study: &Study, results: &[BTreeMap<CaseId, Outcome>]) -> Vec<OatRow> {

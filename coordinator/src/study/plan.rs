@@ -15,7 +15,6 @@ use shared::sweep::SweepSpec;
 use super::design::{self, Evaluation, Trajectory};
 use super::evals::{self, CaseId, EvalFlags, Outcome, RunOpts};
 use super::inputs::{ranged, RangeArg, Ranged};
-use super::sequential::Sequential;
 use crate::input::bad;
 
 /// The study's plan file in its folder.
@@ -114,6 +113,15 @@ pub enum Design {
         /// Their seed.
         seed: u64,
     },
+}
+
+/// How a sequential study (`--target-se`) grows; its rounds are `sequential.rs`'s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sequential {
+    /// The SE below which an unresolved ΔW is bounded well enough, pp.
+    pub target_se: f64,
+    /// The most tufts an evaluation grows to.
+    pub max_tufts: u32,
 }
 
 /// A checked study.

@@ -7,8 +7,7 @@ use std::path::Path;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::analysis::Screening;
-use super::output::OatRow;
+use super::analysis::{OatRow, Screening};
 use super::plan::Study;
 
 /// The tornado plot.

@@ -12,16 +12,7 @@ use std::collections::BTreeMap;
 
 use super::analysis::{pairs, Effect};
 use super::evals::{self, CaseId, Outcome};
-use super::plan::Study;
-
-/// How a sequential study grows.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sequential {
-    /// The SE below which an unresolved ΔW is bounded well enough, pp.
-    pub target_se: f64,
-    /// The most tufts an evaluation grows to.
-    pub max_tufts: u32,
-}
+use super::plan::{Sequential, Study};
 
 /// A growth step's margin over the tufts the SE's 1/√n predicts, so that most effects get there
 /// in one round rather than falling just short.
