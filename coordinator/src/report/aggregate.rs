@@ -101,7 +101,7 @@ pub fn summarise(run: &RunResults) -> anyhow::Result<Vec<PointSummary>> {
             carded: a.carded,
             broken: a.broken,
             w: Summary::of(&a.w),
-            tufts: a.tuft.iter().collect::<std::collections::BTreeSet<_>>().len(),
+            tufts: shared::stats::cluster_count(&a.tuft),
             se_tufts: shared::stats::cluster_se(&a.w, &a.tuft).map(|c| c.1),
             layers: a
                 .layers

@@ -33,7 +33,7 @@ pub fn one_at_a_time(study: &Study, results: &[BTreeMap<CaseId, Outcome>]) -> Ve
                 let effect = Effect::of(&p, r.base, value);
                 let d: Vec<f64> = p.iter().map(|(a, b)| b - a).collect();
                 let t = pair_tufts(&results[0], &results[e], point);
-                let tufts = t.iter().collect::<std::collections::BTreeSet<_>>().len();
+                let tufts = shared::stats::cluster_count(&t);
                 let se_tufts = shared::stats::cluster_se(&d, &t).map(|c| c.1);
                 rows.push(OatRow { input: i, high: side, point, value, effect, tufts, se_tufts });
             }

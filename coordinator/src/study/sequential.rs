@@ -51,8 +51,7 @@ impl Study {
     /// Whether evaluation `i` has every case of tufts 0..`tufts` journalled.
     pub fn complete(&self, i: usize, tufts: u32) -> anyhow::Result<bool> {
         let (e, _) = &self.evaluations[i];
-        let want = (tufts * self.layers) as usize * self.points.len();
-        Ok(evals::progress(&evals::paths(&self.out, &e.name).1, tufts)? == want)
+        Ok(evals::progress(&evals::paths(&self.out, &e.name).1, tufts)? == self.eval_cases(tufts))
     }
 
     /// The round the study is in, replayed from round 0 on the journals; without `--target-se`,

@@ -4,6 +4,11 @@
 
 use std::collections::BTreeMap;
 
+/// How many distinct clusters `clusters` names.
+pub fn cluster_count(clusters: &[u32]) -> usize {
+    clusters.iter().collect::<std::collections::BTreeSet<_>>().len()
+}
+
 /// The SE of the mean of `values` with `clusters[i]` the cluster of `values[i]`, and the number
 /// of clusters G: the cluster-robust (CR1) estimator √(G / (G − 1) · Σ_g (Σ_{i∈g} (x_i − x̄))²) / n
 /// (the sandwich estimator of Cameron & Miller's practitioner's guide to cluster-robust

@@ -24,7 +24,7 @@ pub mod special;
 pub mod student_t;
 pub mod summary;
 
-pub use cluster::cluster_se;
+pub use cluster::{cluster_count, cluster_se};
 pub use correlation::{pearson, ranks, spearman, Pearson};
 pub use deviation::{deviations, Deviations, LargestDeviation};
 pub use quantile::quantile_sorted;
