@@ -1,6 +1,9 @@
-//! The bootstrap interval of a calibration's fit: resample the cases (tuft, layer) with
-//! replacement, the same draw at every evaluation and point (so the common random numbers stay
-//! paired), and draw each measured row again from N(W, sd²) when the file gives its sd; in each
+//! The bootstrap interval of a calibration's fit: resample the cases with replacement in two
+//! stages, the tufts and then the layers within each tuft drawn (Davison & Hinkley 1997, §3.8:
+//! a tuft's cases share its tuft's share of W, so the tufts are the units that vary; with one
+//! tuft only the layers are drawn), the same draw at every evaluation and point (so the common
+//! random numbers stay paired), and draw each measured row again from N(W, sd²) when the file
+//! gives its sd; in each
 //! replicate the fit is the evaluation of least loss, and the interval is the 2.5 % and 97.5 %
 //! percentiles of those fits. It sees the tufts' and layers' sampling and the measurement's noise
 //! and no linearity is assumed, but it can only choose among the points the search evaluated.
@@ -53,10 +56,23 @@ pub fn bootstrap(log: &[Evaluated], best: usize, rows: &[Measured], point_of: &[
     let mut best_count = 0usize;
     let mut counts = vec![0u32; ids.len()];
     let mut measured: Vec<Measured> = rows.to_vec();
+    // The cases' indices by tuft (`ids` is sorted, so each tuft's are a run).
+    let tufts: Vec<Vec<usize>> = ids
+        .chunk_by(|a, b| a.0 == b.0)
+        .scan(0, |start, run| {
+            let first = *start;
+            *start += run.len();
+            Some((first..*start).collect())
+        })
+        .collect();
     for _ in 0..REPLICATES {
         counts.iter_mut().for_each(|c| *c = 0);
-        for _ in 0..ids.len() {
-            counts[rng.below(ids.len())] += 1;
+        for _ in 0..tufts.len() {
+            // One tuft: nothing to draw (and the draws stay those of a one-stage bootstrap).
+            let tuft = if tufts.len() == 1 { &tufts[0] } else { &tufts[rng.below(tufts.len())] };
+            for _ in 0..tuft.len() {
+                counts[tuft[rng.below(tuft.len())]] += 1;
+            }
         }
         for (m, r) in measured.iter_mut().zip(rows) {
             m.w_percent = r.w_percent + r.sd.map_or(0.0, |sd| sd * rng.normal());
@@ -110,12 +126,15 @@ mod tests {
 
     fn eval(value: f64, w: &[f64]) -> Evaluated {
         // One point; case (0, layer) has W w[layer].
-        let outcomes = w
-            .iter()
-            .enumerate()
-            .map(|(l, &w)| ((0, 0, l as u32), Outcome { w, carded: true, done: true, seconds: 1.0 }))
-            .collect();
-        let mean = w.iter().sum::<f64>() / w.len() as f64;
+        let cases: Vec<(u32, u32, f64)> = w.iter().enumerate().map(|(l, &w)| (0, l as u32, w)).collect();
+        eval_cases(value, &cases)
+    }
+
+    fn eval_cases(value: f64, cases: &[(u32, u32, f64)]) -> Evaluated {
+        // One point; case (tuft, layer) has W w.
+        let outcomes =
+            cases.iter().map(|&(t, l, w)| ((0, t, l), Outcome { w, carded: true, done: true, seconds: 1.0 })).collect();
+        let mean = cases.iter().map(|c| c.2).sum::<f64>() / cases.len() as f64;
         Evaluated {
             name: format!("{value}"),
             role: "simplex",
@@ -140,5 +159,36 @@ mod tests {
         let b = bootstrap(&log, 1, &rows, &[0], 1);
         assert_eq!(b.intervals[0], (2.0, 3.0));
         assert!(b.best_share > 0.2 && b.best_share < 0.9, "{}", b.best_share);
+    }
+
+    #[test]
+    fn the_tufts_are_drawn_so_a_tufts_share_of_w_widens_the_interval() {
+        // Two tufts of 20 layers, tuft 1 10 pp above tuft 0 at every value, the layers within a
+        // tuft 1 pp apart. The fit at 2 has mean 50 = measured; 1 and 3 are 4 pp off.
+        let rows = [Measured { at: Point::new(500.0, 8.0), w_percent: 50.0, sd: None }];
+        let at = |value: f64, mean: f64| {
+            let cases: Vec<(u32, u32, f64)> = (0..2u32)
+                .flat_map(|t| {
+                    (0..20u32).map(move |l| (t, l, mean - 5.0 + 10.0 * f64::from(t) + f64::from(l % 2) - 0.5))
+                })
+                .collect();
+            eval_cases(value, &cases)
+        };
+        let log = vec![at(1.0, 46.0), at(2.0, 50.0), at(3.0, 54.0)];
+        let b = bootstrap(&log, 1, &rows, &[0], 1);
+        // Both tufts drawn as tuft 0 (a quarter of the replicates) put the mean 5 below, where 3
+        // is the nearest; both as tuft 1 put it 5 above, where 1 is. Drawing the cases alone, the
+        // mean moves by about 0.8 pp (its SE over the 40 cases) and 2 stays the fit
+        // in all but about 1 % of the replicates.
+        assert_eq!(b.intervals[0], (1.0, 3.0));
+        assert!(b.best_share > 0.4 && b.best_share < 0.6, "{}", b.best_share);
+        // The same cases with one tuft label: the one-stage draw of the cases.
+        let one = |e: &Evaluated| {
+            let cases: Vec<(u32, u32, f64)> =
+                e.outcomes.iter().enumerate().map(|(i, (_, o))| (0, i as u32, o.w)).collect();
+            eval_cases(e.values[0], &cases)
+        };
+        let b = bootstrap(&log.iter().map(one).collect::<Vec<_>>(), 1, &rows, &[0], 1);
+        assert_eq!(b.intervals[0], (2.0, 2.0));
     }
 }

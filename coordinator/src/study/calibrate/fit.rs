@@ -7,7 +7,8 @@
 //! The interval is the linearised one of non-linear least squares (Bates & Watts 1988, §2.3):
 //! with J the derivatives of each row's W_sim by each input at the fit (central differences on
 //! common random numbers), Cov = (Jᵀ Σ⁻¹ J)⁻¹. With `sd` given, Σ_r = sd_r² + SE_sim², the
-//! simulated mean's own SE over its cases added, and the interval is ±1.96 √Cov_ii; without,
+//! simulated mean's own SE added (with two tufts or more the larger of its cases' and its tufts'
+//! as clusters: `sim_se`), and the interval is ±1.96 √Cov_ii; without,
 //! Σ = σ² I with σ² = Σ e_r² / (m − k) and the interval uses Student's t on m − k degrees of
 //! freedom. It says how well the rows pin the inputs down near the fit; it does not see a second
 //! minimum elsewhere.

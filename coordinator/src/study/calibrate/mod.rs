@@ -219,7 +219,8 @@ impl Calibration {
         let mut mean = Vec::new();
         let mut se = Vec::new();
         for p in 0..self.points.len() {
-            let w: Vec<f64> = outcomes.iter().filter(|(id, o)| id.0 == p && o.done).map(|(_, o)| o.w).collect();
+            let (w, tufts): (Vec<f64>, Vec<u32>) =
+                outcomes.iter().filter(|(id, o)| id.0 == p && o.done).map(|(id, o)| (o.w, id.1)).unzip();
             let s = Summary::of(&w);
             if s.mean.is_none() {
                 let at = &self.points[p];
@@ -230,7 +231,7 @@ impl Calibration {
                 );
             }
             mean.push(s.mean.unwrap_or(f64::NAN));
-            se.push(s.se.unwrap_or(0.0));
+            se.push(sim_se(s.se.unwrap_or(0.0), &w, &tufts));
         }
         let means = PointMeans { mean, se };
         // A point with no finished case (every case failed) makes the loss infinite, so that the
@@ -242,6 +243,14 @@ impl Calibration {
         tracing::info!(evaluation = %name, role, values = ?values, loss, "calibration");
         Ok(Evaluated { name, role, values: values.to_vec(), means, loss, outcomes })
     }
+}
+
+/// A simulated point mean's SE: its cases' SE, or with two tufts or more the larger of that and
+/// the SE with each tuft a cluster, for W's cases share their tuft (BENCHMARKS, "A point's SE")
+/// and the tufts of the measurement are not the simulation's. With one tuft only the cases' SE
+/// can be had, and the report says that it misses the tufts' share.
+fn sim_se(cases: f64, w: &[f64], tufts: &[u32]) -> f64 {
+    shared::stats::cluster_se(w, tufts).map_or(cases, |(_, by_tuft)| cases.max(by_tuft))
 }
 
 /// Runs `tuftsweep study calibrate`.
@@ -367,5 +376,19 @@ impl Calibration {
         seen.insert(name, log.len());
         log.push(e);
         Ok(Some(loss))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn a_points_se_takes_the_tufts_when_there_are_two() {
+        // One tuft: the cases' SE, whatever the cases.
+        assert_eq!(super::sim_se(1.5, &[40.0, 60.0], &[0, 0]), 1.5);
+        // Tufts 10 pp apart: their SE (5) over the cases' 1.5.
+        let w = [44.0, 46.0, 54.0, 56.0];
+        assert!((super::sim_se(1.5, &w, &[0, 0, 1, 1]) - 5.0).abs() < 1e-12);
+        // Tufts alike: the cases' SE stays.
+        assert_eq!(super::sim_se(1.5, &[44.0, 56.0, 44.0, 56.0], &[0, 0, 1, 1]), 1.5);
     }
 }

@@ -194,16 +194,26 @@ fn report(c: &Calibration, f: &Fit) -> String {
     let _ = writeln!(
         md,
         "\nThe linearised interval is least squares' at the fit (central differences of ±{} of each range), with \
-         the simulated means' SE over their cases{}; it assumes W linear in the inputs near the fit. The bootstrap's \
-         resamples the cases (tuft, layer), the same draw at every evaluation{}, {REPLICATES} times, and takes the \
+         the simulated means' SE{}{}; it assumes W linear in the inputs near the fit. The bootstrap's \
+         resamples {}, the same draw at every evaluation{}, {REPLICATES} times, and takes the \
          evaluation of least loss each time: it assumes no linearity but chooses only among the {} points the search \
          evaluated (the fit in {:.0} % of the replicates).\n",
         super::H,
+        if c.tufts > 1 { " (the larger of the cases' and the tufts' as clusters)" } else { " over its cases" },
         if weighted { " added to each row's sd" } else { " in the residual variance" },
+        if c.tufts > 1 { "the tufts and then the layers of each tuft drawn" } else { "the layers of the one tuft" },
         if weighted { ", and draws each measured row again from its sd" } else { "" },
         f.log.len(),
         100.0 * f.boot.best_share
     );
+    if c.tufts == 1 {
+        let _ = writeln!(
+            md,
+            "**One tuft a point**: neither interval sees the tufts' share of W (a point's cases share their tuft, \
+             BENCHMARKS \"A point's SE\"), so both may be too narrow when the measurement is of other tufts. \
+             `--cases 100` or more gives two tufts or more.\n"
+        );
+    }
     let _ = writeln!(md, "## Before and after\n\n| inputs | Pearson r | MAE, pp | relative MAE | RMSE, pp | loss |\n|---|---|---|---|---|---|");
     let _ = writeln!(md, "| base | {} |", metrics(c, f.base));
     let _ = writeln!(md, "| fitted | {} |", metrics(c, f.best));
