@@ -504,6 +504,11 @@ fn a_calibration_recovers_a_known_input_within_its_interval_and_resumes() {
     let loss = |r: &BTreeMap<String, String>| r["loss"].parse::<f64>().unwrap();
     let at_fit = evals.iter().find(|r| r["grip"].parse::<f64>().unwrap() == fitted).expect("the fit was evaluated");
     assert!(loss(at_fit) < loss(&evals[0]), "the fit's loss is not below the base's");
+    // Two tufts a point: each point's SE is the larger of its cases' and its tufts' as clusters.
+    for p in rows(&out.join("points.csv")) {
+        let se = |k: &str| -> f64 { p[k].parse().unwrap_or_else(|_| panic!("{k} = {:?}", p[k])) };
+        assert_eq!(se("se_fitted"), se("se_cases").max(se("se_tufts")), "{p:?}");
+    }
     // Again: every evaluation is found done, and the same fit comes out.
     let before = std::fs::read(out.join("fit.csv")).unwrap();
     let o = tuftsweep(&args);

@@ -219,8 +219,7 @@ impl Calibration {
         let mut mean = Vec::new();
         let mut se = Vec::new();
         for p in 0..self.points.len() {
-            let (w, tufts): (Vec<f64>, Vec<u32>) =
-                outcomes.iter().filter(|(id, o)| id.0 == p && o.done).map(|(id, o)| (o.w, id.1)).unzip();
+            let (w, tufts) = point_w(&outcomes, p);
             let s = Summary::of(&w);
             if s.mean.is_none() {
                 let at = &self.points[p];
@@ -243,6 +242,11 @@ impl Calibration {
         tracing::info!(evaluation = %name, role, values = ?values, loss, "calibration");
         Ok(Evaluated { name, role, values: values.to_vec(), means, loss, outcomes })
     }
+}
+
+/// The W of study point `p`'s done cases, and each one's tuft.
+fn point_w(outcomes: &BTreeMap<evals::CaseId, evals::Outcome>, p: usize) -> (Vec<f64>, Vec<u32>) {
+    outcomes.iter().filter(|(id, o)| id.0 == p && o.done).map(|(id, o)| (o.w, id.1)).unzip()
 }
 
 /// A simulated point mean's SE: its cases' SE, or with two tufts or more the larger of that and

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use anyhow::Context;
 use plotters::prelude::*;
-use shared::stats::{deviations, pearson};
+use shared::stats::{deviations, pearson, Summary};
 
 use super::bootstrap::{Bootstrap, REPLICATES};
 use super::fit::{Interval, NoInterval};
@@ -95,13 +95,18 @@ pub fn write(c: &Calibration, f: &Fit) -> anyhow::Result<()> {
     }
     write_file(&c.out.join("fit.csv"), &fit)?;
 
-    let mut pts = String::from("speed_rpm,gauge_thou,measured_mean,w_base,w_fitted,se_fitted\n");
+    // se_fitted is the SE the interval took; se_cases and se_tufts (with two tufts or more) are
+    // its two candidates.
+    let mut pts = String::from("speed_rpm,gauge_thou,measured_mean,w_base,w_fitted,se_fitted,se_cases,se_tufts\n");
     for (p, at) in c.points.iter().enumerate() {
         let m: Vec<f64> = c.rows.iter().zip(&c.point_of).filter(|(_, &q)| q == p).map(|(r, _)| r.w_percent).collect();
         let mean = m.iter().sum::<f64>() / m.len().max(1) as f64;
+        let (w, tufts) = super::point_w(&f.best.outcomes, p);
+        let se_cases = Summary::of(&w).se.map_or(String::new(), |v| format!("{v:.4}"));
+        let se_tufts = shared::stats::cluster_se(&w, &tufts).map_or(String::new(), |(_, v)| format!("{v:.4}"));
         let _ = writeln!(
             pts,
-            "{},{},{mean:.4},{:.4},{:.4},{:.4}",
+            "{},{},{mean:.4},{:.4},{:.4},{:.4},{se_cases},{se_tufts}",
             at.speed_rpm, at.gauge_thou, f.base.means.mean[p], f.best.means.mean[p], f.best.means.se[p]
         );
     }
