@@ -28,8 +28,9 @@ use crate::input::{bad, output_folder};
 use crate::report::{read_measured, Measured};
 use fit::{NoInterval, PointMeans};
 
-/// Cases a point without `--cases`.
-pub const DEFAULT_CASES: u32 = 50;
+/// Cases a point without `--cases`: two tufts, so that the intervals see the tufts' share of W
+/// (docs/decisions.md).
+pub const DEFAULT_CASES: u32 = 100;
 /// The initial simplex's side on the unit range.
 const STEP: f64 = 0.25;
 /// The simplex is small enough below this side on the unit range (a hundredth of the range:
@@ -55,7 +56,7 @@ pub struct CalibrateArgs {
     /// An input's range instead of its default, NAME=LO,HI; repeatable.
     #[arg(long = "range", value_name = "NAME=LO,HI")]
     pub ranges: Vec<RangeArg>,
-    /// Cases a point at least: whole tufts of all the sweep's layers [default: 50].
+    /// Cases a point at least: whole tufts of all the sweep's layers [default: 100].
     #[arg(long)]
     pub cases: Option<u32>,
     /// Evaluations at most, the 2 × inputs of the interval included.
