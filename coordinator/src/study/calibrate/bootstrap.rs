@@ -3,9 +3,8 @@
 //! a tuft's cases share its tuft's share of W, so the tufts are the units that vary; with one
 //! tuft only the layers are drawn), the same draw at every evaluation and point (so the common
 //! random numbers stay paired), and draw each measured row again from N(W, sd²) when the file
-//! gives its sd; in each
-//! replicate the fit is the evaluation of least loss, and the interval is the 2.5 % and 97.5 %
-//! percentiles of those fits. It sees the tufts' and layers' sampling and the measurement's noise
+//! gives its sd; in each replicate the fit is the evaluation of least loss, and the interval is
+//! the 2.5 % and 97.5 % percentiles of those fits. It sees the tufts' and layers' sampling and the measurement's noise
 //! and no linearity is assumed, but it can only choose among the points the search evaluated.
 
 use std::collections::BTreeMap;
@@ -56,22 +55,19 @@ pub fn bootstrap(log: &[Evaluated], best: usize, rows: &[Measured], point_of: &[
     let mut best_count = 0usize;
     let mut counts = vec![0u32; ids.len()];
     let mut measured: Vec<Measured> = rows.to_vec();
-    // The cases' indices by tuft (`ids` is sorted, so each tuft's are a run).
-    let tufts: Vec<Vec<usize>> = ids
-        .chunk_by(|a, b| a.0 == b.0)
-        .scan(0, |start, run| {
-            let first = *start;
-            *start += run.len();
-            Some((first..*start).collect())
-        })
-        .collect();
+    // Each tuft's run of indices in `ids` (sorted by tuft, then layer).
+    let mut tufts: Vec<std::ops::Range<usize>> = Vec::new();
+    for run in ids.chunk_by(|a, b| a.0 == b.0) {
+        let start = tufts.last().map_or(0, |r| r.end);
+        tufts.push(start..start + run.len());
+    }
     for _ in 0..REPLICATES {
         counts.iter_mut().for_each(|c| *c = 0);
         for _ in 0..tufts.len() {
             // One tuft: nothing to draw (and the draws stay those of a one-stage bootstrap).
             let tuft = if tufts.len() == 1 { &tufts[0] } else { &tufts[rng.below(tufts.len())] };
-            for _ in 0..tuft.len() {
-                counts[tuft[rng.below(tuft.len())]] += 1;
+            for _ in tuft.clone() {
+                counts[tuft.start + rng.below(tuft.len())] += 1;
             }
         }
         for (m, r) in measured.iter_mut().zip(rows) {
