@@ -4,8 +4,9 @@
 //! tuft only the layers are drawn), the same draw at every evaluation and point (so the common
 //! random numbers stay paired), and draw each measured row again from N(W, sd²) when the file
 //! gives its sd; in each replicate the fit is the evaluation of least loss, and the interval is
-//! the 2.5 % and 97.5 % percentiles of those fits. It sees the tufts' and layers' sampling and the measurement's noise
-//! and no linearity is assumed, but it can only choose among the points the search evaluated.
+//! the 2.5 % and 97.5 % percentiles of those fits. It sees the tufts' and layers' sampling and
+//! the measurement's noise and no linearity is assumed, but it can only choose among the points
+//! the search evaluated.
 
 use std::collections::BTreeMap;
 
@@ -66,7 +67,7 @@ pub fn bootstrap(log: &[Evaluated], best: usize, rows: &[Measured], point_of: &[
         for _ in 0..tufts.len() {
             // One tuft: nothing to draw (and the draws stay those of a one-stage bootstrap).
             let tuft = if tufts.len() == 1 { &tufts[0] } else { &tufts[rng.below(tufts.len())] };
-            for _ in tuft.clone() {
+            for _ in 0..tuft.len() {
                 counts[tuft.start + rng.below(tuft.len())] += 1;
             }
         }
