@@ -410,7 +410,8 @@ fn a_sequential_study_grows_an_evaluation_only_while_one_of_its_effects_wants_ca
     assert_eq!(before, after, "a finished sequential study ran cases again");
     let o = study(&base, &out, &[&args[..], &["--dry-run"]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("(the last:"), "{}", String::from_utf8_lossy(&o.stdout));
+    let done = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(done.contains("(the last:") && done.contains("round left       0 cases"), "{done}");
 
     // As a Slurm array would: each evaluation alone (`--eval I`, round 0), then the command
     // without --eval runs the rounds left and writes the same table.
@@ -422,6 +423,17 @@ fn a_sequential_study_grows_an_evaluation_only_while_one_of_its_effects_wants_ca
     let o = study(&base, &arr, &[&args[..], &["--dry-run"]].concat());
     let plan = String::from_utf8_lossy(&o.stdout).into_owned();
     assert!(plan.contains("round            1 (running)"), "{plan}");
+    // What round 1 costs: each evaluation's cases a point beyond round 0's 6, at every point.
+    let sizes_line = plan.lines().find(|l| l.starts_with("round            1")).unwrap();
+    let beyond: usize = sizes_line
+        .split("cases a point: ")
+        .nth(1)
+        .unwrap()
+        .split(", ")
+        .map(|e| e.rsplit_once(' ').unwrap().1.parse::<usize>().unwrap() - 6)
+        .sum();
+    let points = plan.lines().find(|l| l.starts_with("points")).unwrap().split(", ").count();
+    assert!(beyond > 0 && plan.contains(&format!("round left       {} cases", beyond * points)), "{plan}");
     assert!(!arr.join("sensitivity.csv").exists(), "--eval wrote the results");
     study_ok(&base, &arr, &args);
     assert_eq!(

@@ -49,7 +49,15 @@ pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
     let tufts = loop {
         let round = study.round()?;
         if study.sequential.is_some() {
-            tracing::info!(round = round.index, last = round.last, tufts = ?round.tufts, "sequential study");
+            let (cases, secs) = study.round_left(&round.tufts)?;
+            tracing::info!(
+                round = round.index,
+                last = round.last,
+                tufts = ?round.tufts,
+                round_cases_left = cases,
+                round_left = %plan::hours(secs),
+                "sequential study"
+            );
         }
         for &i in &chosen {
             let (e, spec) = &study.evaluations[i];

@@ -415,6 +415,22 @@ impl Study {
         (total, done, wall, basis)
     }
 
+    /// A round's (cases left, wall time left in seconds): every evaluation up to its tufts in
+    /// `tufts`. A sequential study knows this much exactly; what rounds follow is its bound.
+    pub fn round_left(&self, tufts: &[u32]) -> anyhow::Result<(usize, f64)> {
+        let mut left = 0;
+        for ((e, _), &t) in self.evaluations.iter().zip(tufts) {
+            let done = if self.out.as_os_str().is_empty() {
+                0
+            } else {
+                evals::progress(&evals::paths(&self.out, &e.name).1, t)?
+            };
+            left += self.eval_cases(t).saturating_sub(done);
+        }
+        let (per_case, _) = self.case_seconds(&self.progress()?);
+        Ok((left, left as f64 * per_case / self.opts.workers as f64))
+    }
+
     /// How a sequential study grows, for its plan and report ("" when it does not).
     pub fn growth(&self) -> String {
         self.sequential.map_or(String::new(), |q| {
@@ -445,8 +461,9 @@ impl Study {
             "study"
         );
         if wall > LONG_STUDY_SECONDS {
+            let most = if self.sequential.is_some() { "at most" } else { "about" };
             tracing::warn!(
-                "this study takes about {} more here: run it as a Slurm array ({}), or narrow --params, --points or --cases",
+                "this study takes {most} {} more here: run it as a Slurm array ({}), or narrow --params, --points or --cases",
                 hours(wall),
                 self.out.join(SLURM_SCRIPT).display()
             );
@@ -484,6 +501,8 @@ impl Study {
             let r = self.round()?;
             let state = if r.last { "the last: every ΔW resolved, bounded or at the most cases" } else { "running" };
             writeln!(o, "round            {} ({state}); cases a point: {}", r.index, self.sizes_text(&r.tufts))?;
+            let (cases, secs) = self.round_left(&r.tufts)?;
+            writeln!(o, "round left       {cases} cases, about {} with {} workers", hours(secs), self.opts.workers)?;
         }
         writeln!(o, "index name            cases      values")?;
         for (i, ((e, _), (d, t))) in self.evaluations.iter().zip(progress).enumerate() {
