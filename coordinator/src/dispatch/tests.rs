@@ -277,6 +277,7 @@ fn sigint_inner() {
                 let me = std::process::id().to_string();
                 let status = std::process::Command::new("kill").args(["-INT", &me]).status();
                 assert!(status.map(|s| s.success()).unwrap_or(false), "kill -INT {me}");
+                wait_until_sigint_delivered();
             }),
         )),
         ..Record::default()
@@ -292,6 +293,27 @@ fn sigint_inner() {
     assert!(rec.seen.len() <= 3 + 1 + 2, "{} persisted", rec.seen.len());
     for id in 0..4 {
         assert_eq!(worker_pid(&run, id), None, "worker {id} still runs");
+    }
+}
+
+/// Blocks until no SIGINT is pending for the process. `kill` signals the process, and the kernel
+/// may hand the signal to another thread of the test binary (the harness's), which a loaded
+/// machine may not run for tens of milliseconds: meanwhile this dispatch would go on assigning
+/// 30 ms cases (CI once saw 7 persisted, not 6). Waiting here, inside the sink, lets the dispatch
+/// go on only once the stop is requested, as in the coordinator, whose one thread takes it.
+fn wait_until_sigint_delivered() {
+    const SIGINT_BIT: u64 = 1 << 1;
+    let pending = || {
+        let status = std::fs::read_to_string("/proc/self/status").expect("/proc/self/status");
+        status
+            .lines()
+            .filter_map(|l| l.strip_prefix("ShdPnd:").or_else(|| l.strip_prefix("SigPnd:")))
+            .any(|mask| u64::from_str_radix(mask.trim(), 16).expect("a signal mask") & SIGINT_BIT != 0)
+    };
+    let start = std::time::Instant::now();
+    while pending() {
+        assert!(start.elapsed() < Duration::from_secs(10), "SIGINT still pending after 10 s");
+        std::thread::sleep(Duration::from_millis(1));
     }
 }
 
