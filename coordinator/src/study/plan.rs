@@ -378,57 +378,72 @@ impl Study {
             .collect()
     }
 
-    /// Seconds of one core a case, from the journals so far (the default without any), and
-    /// whether it was measured.
-    fn case_seconds(&self, progress: &[(usize, usize)]) -> (f64, bool) {
-        let mut sum = 0.0;
-        let mut n = 0usize;
+    /// Seconds of one core a case: each evaluation's mean over its journalled cases, or where it
+    /// has none the mean over the study's (the default without any); the study's mean; whether it
+    /// was measured. An evaluation's own rate matters: 250 fibres cost 2.4× the base's cases.
+    fn case_seconds(&self, progress: &[(usize, usize)]) -> (Vec<Option<f64>>, f64, bool) {
+        let (mut sum, mut n) = (0.0, 0usize);
+        let mut each = Vec::with_capacity(self.evaluations.len());
         for ((e, spec), &(done, _)) in self.evaluations.iter().zip(progress) {
-            if done == 0 {
-                continue;
-            }
-            if let Ok(map) = evals::outcomes(&self.out, &e.name, spec, self.max_tufts(), &self.points) {
-                for o in map.values().filter(|o| o.done) {
-                    sum += o.seconds;
-                    n += 1;
+            let mut own = None;
+            if done > 0 {
+                if let Ok(map) = evals::outcomes(&self.out, &e.name, spec, self.max_tufts(), &self.points) {
+                    let secs: Vec<f64> = map.values().filter(|o| o.done).map(|o| o.seconds).collect();
+                    sum += secs.iter().sum::<f64>();
+                    n += secs.len();
+                    own = (!secs.is_empty()).then(|| secs.iter().sum::<f64>() / secs.len() as f64);
                 }
             }
+            each.push(own);
         }
         if n == 0 {
-            (DEFAULT_CASE_SECONDS, false)
+            (each, DEFAULT_CASE_SECONDS, false)
         } else {
-            (sum / n as f64, true)
+            (each, sum / n as f64, true)
         }
+    }
+
+    /// Wall seconds for `left[i]` more cases of each evaluation `i`, at its rate.
+    fn wall(&self, left: &[usize], progress: &[(usize, usize)]) -> (f64, f64, bool) {
+        let (each, mean, measured) = self.case_seconds(progress);
+        let core: f64 = left.iter().zip(&each).map(|(&l, s)| l as f64 * s.unwrap_or(mean)).sum();
+        (core / self.opts.workers as f64, mean, measured)
     }
 
     /// (cases in all, cases journalled, the estimated wall time left in seconds, its basis).
     fn estimate(&self, progress: &[(usize, usize)]) -> (usize, usize, f64, String) {
-        let total = self.evaluations.len() * self.eval_cases(self.max_tufts());
+        let each_total = self.eval_cases(self.max_tufts());
+        let total = self.evaluations.len() * each_total;
         let done: usize = progress.iter().map(|p| p.0).sum();
-        let (per_case, measured) = self.case_seconds(progress);
-        let wall = (total - done.min(total)) as f64 * per_case / self.opts.workers as f64;
+        let left: Vec<usize> = progress.iter().map(|p| each_total.saturating_sub(p.0)).collect();
+        let (wall, mean, measured) = self.wall(&left, progress);
         let basis = if measured {
-            format!("{per_case:.2} s of one core a case, the mean of this study's cases so far")
+            format!(
+                "each evaluation's seconds of one core a case so far, where it has none this study's mean of {mean:.2}"
+            )
         } else {
-            format!("{per_case:.1} s of one core a case, the paper's sweep's rate; inputs that add fibres or teeth cost more")
+            format!(
+                "{mean:.1} s of one core a case, the paper's sweep's rate; inputs that add fibres or teeth cost more"
+            )
         };
         (total, done, wall, basis)
     }
 
     /// A round's (cases left, wall time left in seconds): every evaluation up to its tufts in
-    /// `tufts`. A sequential study knows this much exactly; what rounds follow is its bound.
+    /// `tufts`, at its rate. A sequential study knows this much exactly; the rounds that follow,
+    /// only its bound.
     pub fn round_left(&self, tufts: &[u32]) -> anyhow::Result<(usize, f64)> {
-        let mut left = 0;
+        let mut left = Vec::with_capacity(tufts.len());
         for ((e, _), &t) in self.evaluations.iter().zip(tufts) {
             let done = if self.out.as_os_str().is_empty() {
                 0
             } else {
                 evals::progress(&evals::paths(&self.out, &e.name).1, t)?
             };
-            left += self.eval_cases(t).saturating_sub(done);
+            left.push(self.eval_cases(t).saturating_sub(done));
         }
-        let (per_case, _) = self.case_seconds(&self.progress()?);
-        Ok((left, left as f64 * per_case / self.opts.workers as f64))
+        let (wall, _, _) = self.wall(&left, &self.progress()?);
+        Ok((left.iter().sum(), wall))
     }
 
     /// How a sequential study grows, for its plan and report ("" when it does not).
