@@ -366,35 +366,40 @@ impl Study {
         shared::files::write_atomic(&path, s.as_bytes()).with_context(|| format!("writing {}", path.display()))
     }
 
+    /// Evaluation `i`'s cases of tufts 0..`tufts` journalled (none without a study folder).
+    pub fn journalled(&self, i: usize, tufts: u32) -> anyhow::Result<usize> {
+        if self.out.as_os_str().is_empty() {
+            return Ok(0);
+        }
+        evals::progress(&evals::paths(&self.out, &self.evaluations[i].0.name).1, tufts)
+    }
+
     /// Each evaluation's (journalled, planned) cases.
     pub fn progress(&self) -> anyhow::Result<Vec<(usize, usize)>> {
         let (most, total) = (self.max_tufts(), self.eval_cases(self.max_tufts()));
-        if self.out.as_os_str().is_empty() {
-            return Ok(vec![(0, total); self.evaluations.len()]);
-        }
-        self.evaluations
-            .iter()
-            .map(|(e, _)| Ok((evals::progress(&evals::paths(&self.out, &e.name).1, most)?, total)))
-            .collect()
+        (0..self.evaluations.len()).map(|i| Ok((self.journalled(i, most)?, total))).collect()
     }
 
     /// Seconds of one core a case: each evaluation's mean over its journalled cases, or where it
     /// has none the mean over the study's (the default without any); the study's mean; whether it
     /// was measured. An evaluation's own rate matters: 250 fibres cost 2.4× the base's cases.
-    fn case_seconds(&self, progress: &[(usize, usize)]) -> (Vec<Option<f64>>, f64, bool) {
+    fn case_seconds(&self) -> (Vec<Option<f64>>, f64, bool) {
         let (mut sum, mut n) = (0.0, 0usize);
-        let mut each = Vec::with_capacity(self.evaluations.len());
-        for ((e, spec), &(done, _)) in self.evaluations.iter().zip(progress) {
-            let mut own = None;
-            if done > 0 {
-                if let Ok(map) = evals::outcomes(&self.out, &e.name, spec, self.max_tufts(), &self.points) {
-                    let secs: Vec<f64> = map.values().filter(|o| o.done).map(|o| o.seconds).collect();
-                    sum += secs.iter().sum::<f64>();
-                    n += secs.len();
-                    own = (!secs.is_empty()).then(|| secs.iter().sum::<f64>() / secs.len() as f64);
+        let mut each = vec![None; self.evaluations.len()];
+        // Without a study folder nothing is journalled (and a relative `evals/` is not ours).
+        if !self.out.as_os_str().is_empty() {
+            for ((e, spec), own) in self.evaluations.iter().zip(&mut each) {
+                // An evaluation not started has no run folder yet: no rate of its own.
+                let Ok(map) = evals::outcomes(&self.out, &e.name, spec, self.max_tufts(), &self.points) else {
+                    continue;
+                };
+                let (s, k) = map.values().filter(|o| o.done).fold((0.0, 0usize), |(s, k), o| (s + o.seconds, k + 1));
+                if k > 0 {
+                    *own = Some(s / k as f64);
+                    sum += s;
+                    n += k;
                 }
             }
-            each.push(own);
         }
         if n == 0 {
             (each, DEFAULT_CASE_SECONDS, false)
@@ -404,8 +409,8 @@ impl Study {
     }
 
     /// Wall seconds for `left[i]` more cases of each evaluation `i`, at its rate.
-    fn wall(&self, left: &[usize], progress: &[(usize, usize)]) -> (f64, f64, bool) {
-        let (each, mean, measured) = self.case_seconds(progress);
+    fn wall(&self, left: &[usize]) -> (f64, f64, bool) {
+        let (each, mean, measured) = self.case_seconds();
         let core: f64 = left.iter().zip(&each).map(|(&l, s)| l as f64 * s.unwrap_or(mean)).sum();
         (core / self.opts.workers as f64, mean, measured)
     }
@@ -416,7 +421,7 @@ impl Study {
         let total = self.evaluations.len() * each_total;
         let done: usize = progress.iter().map(|p| p.0).sum();
         let left: Vec<usize> = progress.iter().map(|p| each_total.saturating_sub(p.0)).collect();
-        let (wall, mean, measured) = self.wall(&left, progress);
+        let (wall, mean, measured) = self.wall(&left);
         let basis = if measured {
             format!(
                 "each evaluation's seconds of one core a case so far, where it has none this study's mean of {mean:.2}"
@@ -433,16 +438,12 @@ impl Study {
     /// `tufts`, at its rate. A sequential study knows this much exactly; the rounds that follow,
     /// only its bound.
     pub fn round_left(&self, tufts: &[u32]) -> anyhow::Result<(usize, f64)> {
-        let mut left = Vec::with_capacity(tufts.len());
-        for ((e, _), &t) in self.evaluations.iter().zip(tufts) {
-            let done = if self.out.as_os_str().is_empty() {
-                0
-            } else {
-                evals::progress(&evals::paths(&self.out, &e.name).1, t)?
-            };
-            left.push(self.eval_cases(t).saturating_sub(done));
-        }
-        let (wall, _, _) = self.wall(&left, &self.progress()?);
+        let left = tufts
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| Ok(self.eval_cases(t).saturating_sub(self.journalled(i, t)?)))
+            .collect::<anyhow::Result<Vec<usize>>>()?;
+        let (wall, _, _) = self.wall(&left);
         Ok((left.iter().sum(), wall))
     }
 

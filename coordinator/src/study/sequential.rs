@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 
 use super::analysis::{pairs, Effect};
-use super::evals::{self, CaseId, Outcome};
+use super::evals::{CaseId, Outcome};
 use super::plan::{Sequential, Study};
 
 /// A growth step's margin over the tufts the SE's 1/√n predicts, so that most effects get there
@@ -50,8 +50,7 @@ impl Study {
 
     /// Whether evaluation `i` has every case of tufts 0..`tufts` journalled.
     pub fn complete(&self, i: usize, tufts: u32) -> anyhow::Result<bool> {
-        let (e, _) = &self.evaluations[i];
-        Ok(evals::progress(&evals::paths(&self.out, &e.name).1, tufts)? == self.eval_cases(tufts))
+        Ok(self.journalled(i, tufts)? == self.eval_cases(tufts))
     }
 
     /// The round the study is in, replayed from round 0 on the journals; without `--target-se`,
