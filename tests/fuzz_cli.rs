@@ -1,5 +1,5 @@
 //! A fuzz harness of our own over everything the program reads from a user: sweep files,
-//! configuration files, LCP files, measured files and flags (issue 29). Each input is a real file
+//! configuration files, LCP files, measured files, a study's outcomes files and flags (issue 29). Each input is a real file
 //! mutated a few times (numbers swapped for extremes, lines deleted, duplicated or swapped, bytes
 //! flipped, the file cut short), given to the real binary with a time limit of its own; the run
 //! must end within that limit with exit code 0, 1 (it ran and something failed) or 2 (bad
@@ -84,6 +84,14 @@ const MTX: &str = "%%MatrixMarket matrix coordinate real general\n3 3 4\n1 1 2.0
 const Q: &str = "-1\n-2\n0.5\n";
 /// A measured file.
 const MEASURED: &str = "speed_rpm,gauge_thou,w_percent,sd\n500,8,80,2\n700,8,70,3\n900,8,60,1\n700,16,85,2\n";
+
+/// A study's outcomes file (the keys are not the paper sweep's: a file that parses is refused
+/// there).
+const OUTCOMES: &str =
+    "evaluation,speed_rpm,gauge_thou,tuft,layer,key,status,reason,w_percent,carded,seconds,failure\n\
+                        base,500,8,0,1,00000000000000ab,done,below_gauge,100,false,0,\n\
+                        mu-low,500,8,0,2,00000000000000cd,done,all_columns,41.5,true,2.25,\n\
+                        mu-high,500,8,0,3,00000000000000ef,failed,,,false,0,lease expired\n";
 
 /// Applies one to three mutations to `text`.
 fn mutate(rng: &mut Rng, text: &str) -> Vec<u8> {
@@ -216,9 +224,14 @@ fn input(rng: &mut Rng, dir: &Path, i: usize) -> Input {
             let (m, q) = (file("p.mtx", &m), file("q.txt", &q));
             Input { what: "lcp .mtx", args: arg(&["lcp", "solve", &m, "--q", &q, "--time-limit", "2"]), limit: slack }
         }
-        17 => {
+        17 if rng.below(2) == 0 => {
             let f = file("measured.csv", &mutate(rng, MEASURED));
             Input { what: "measured", args: arg(&["run", "--dry-run", "--measured", &f]), limit: slack }
+        }
+        17 => {
+            let f = file("outcomes.csv", &mutate(rng, OUTCOMES));
+            let args = ["study", "sensitivity", "--dry-run", "--params", "mu", "--outcomes", &f];
+            Input { what: "study outcomes", args: arg(&args), limit: slack }
         }
         _ => {
             let v = |rng: &mut Rng| rng.pick(&HOSTILE).to_string();

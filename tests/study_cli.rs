@@ -162,6 +162,9 @@ fn a_killed_study_resumes_to_the_same_table_and_one_evaluation_runs_alone() {
     let script = std::fs::read_to_string(lone.join("slurm-array.sh")).unwrap();
     assert!(script.contains("#SBATCH --array=0-2") && script.contains("--eval \"$SLURM_ARRAY_TASK_ID\""), "{script}");
     assert!(!script.contains("'--eval' '2'"), "{script}");
+    // Its tasks' logs go to the study's folder, which exists, not to wherever sbatch ran.
+    let logs = lone.canonicalize().unwrap().join("slurm");
+    assert!(logs.is_dir() && script.contains(&format!("#SBATCH --output={}/%A_%a.log", logs.display())), "{script}");
     study_ok(&base, &lone, &args);
 
     // The same study killed (SIGKILL) in its second evaluation, then run again.
@@ -527,4 +530,69 @@ fn a_calibration_recovers_a_known_input_within_its_interval_and_resumes() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!stderr(&o).contains("to_run"), "a finished calibration ran a sweep again: {}", stderr(&o));
     assert_eq!(std::fs::read(out.join("fit.csv")).unwrap(), before);
+}
+
+/// A study moved to another machine without its run folders: its `outcomes.csv` holds every
+/// journalled case, and a new folder started from it with `--outcomes` runs only the rest and
+/// gives the table the study grown in place gives. A file of another study is refused.
+#[test]
+fn a_study_resumes_in_a_new_folder_from_its_outcomes_and_refuses_another_studys() {
+    let t = temp_dir("study-outcomes");
+    let base = t.join("base.toml");
+    std::fs::write(&base, BASE).unwrap();
+    let first = t.join("first");
+    study_ok(&base, &first, &["--params", "mu", "--cases", "6"]);
+    let file = first.join("outcomes.csv");
+    let (h, rows) = read_csv(&file);
+    assert_eq!(h[..6], ["evaluation", "speed_rpm", "gauge_thou", "tuft", "layer", "key"]);
+    assert_eq!(rows.len(), 18, "3 evaluations × tuft 0's 6 layers");
+    let col = |n: &str| h.iter().position(|x| x == n).unwrap();
+    for r in &rows {
+        let got = cases(&first.join("evals").join(&r[0]).join("cases.csv"));
+        let (w, carded) = got[&(r[col("tuft")].parse().unwrap(), r[col("layer")].parse().unwrap())];
+        assert_eq!((r[col("w_percent")].parse::<f64>().unwrap(), r[col("carded")] == "true"), (w, carded), "{r:?}");
+    }
+
+    // Grown to both tufts in a new folder from the file, and in place: the same table.
+    let moved = t.join("moved");
+    let o = study(&base, &moved, &["--params", "mu", "--cases", "12", "--outcomes", s(&file)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stderr(&o).matches("journalled cases another copy of the study ran").count(), 3, "{}", stderr(&o));
+    for e in ["base", "mu-low", "mu-high"] {
+        let (h, rows) = read_csv(&moved.join("evals").join(e).join("cases.csv"));
+        let (tuft, attempts) =
+            (h.iter().position(|x| x == "tuft").unwrap(), h.iter().position(|x| x == "attempts").unwrap());
+        assert_eq!(rows.len(), 12, "{e}");
+        for r in &rows {
+            assert_eq!(
+                r[attempts] == "0",
+                r[tuft] == "0",
+                "{e}: tuft 0 is journalled from the file, tuft 1 runs: {r:?}"
+            );
+        }
+    }
+    study_ok(&base, &first, &["--params", "mu", "--cases", "12"]);
+    assert_eq!(
+        std::fs::read(moved.join("sensitivity.csv")).unwrap(),
+        std::fs::read(first.join("sensitivity.csv")).unwrap(),
+        "the moved study's table differs from the one grown in place"
+    );
+    assert_eq!(read_csv(&moved.join("outcomes.csv")).1.len(), 36);
+
+    // Refused, exit 2, nothing written: another study's file (μ's low end moved: other keys), an
+    // evaluation the study does not have, a damaged field, a missing header.
+    let refused = |extra: &[&str], text: &str, says: &str| {
+        let bad = t.join("bad.csv");
+        std::fs::write(&bad, text).unwrap();
+        let out = t.join("refused");
+        let o = study(&base, &out, &[&["--params", "mu", "--cases", "6", "--outcomes", s(&bad)], extra].concat());
+        assert_eq!(o.status.code(), Some(2), "{says}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says) && stderr(&o).contains("bad.csv"), "{says}: {}", stderr(&o));
+        assert!(!out.exists(), "{says}: the folder was written");
+    };
+    let text = std::fs::read_to_string(&file).unwrap();
+    refused(&["--range", "mu=0.1,0.3"], &text, "is of another study, configuration or model version");
+    refused(&[], &text.replacen("\nmu-low,", "\nmu-lo,", 1), "evaluation \"mu-lo\" is not one of this study's");
+    refused(&[], &text.replacen(",done,", ",finished,", 1), "line 2: status \"finished\": expected done or failed");
+    refused(&[], &text.replacen("evaluation,", "", 1), "line 1: expected the header");
 }

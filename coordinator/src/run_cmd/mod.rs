@@ -44,7 +44,7 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     let text = toml::to_string(&plan.sweep.spec.config)?;
     shared::files::write_atomic(&worker_config, text.as_bytes())
         .with_context(|| format!("writing {}", worker_config.display()))?;
-    let (journal, replay) = dir.open_journal()?;
+    let (mut journal, replay) = dir.open_journal()?;
     if replay.dropped_bytes > 0 {
         tracing::warn!(
             dropped_bytes = replay.dropped_bytes,
@@ -53,6 +53,12 @@ pub fn run(plan: &RunPlan) -> anyhow::Result<()> {
     }
     let mut finished: std::collections::BTreeMap<CaseKey, CaseRecord> =
         replay.records.into_iter().map(|r| (r.key(), r)).collect();
+    let seeded: Vec<&CaseRecord> = plan.seeded.iter().filter(|r| !finished.contains_key(&r.key())).collect();
+    if !seeded.is_empty() {
+        journal.append_all(seeded.iter().copied())?;
+        tracing::info!(cases = seeded.len(), "journalled cases another copy of the study ran (--outcomes)");
+        finished.extend(seeded.into_iter().map(|r| (r.key(), *r)));
+    }
     let jobs = plan::jobs(&plan.sweep, &finished);
     tracing::info!(
         cases = plan.sweep.cases.len(),

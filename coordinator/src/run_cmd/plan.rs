@@ -63,6 +63,9 @@ pub struct RunPlan {
     pub max_retries: u32,
     /// Each case's time limit.
     pub case_limit: Duration,
+    /// Finished cases from elsewhere (a study's `--outcomes`), journalled before the run when the
+    /// journal lacks them: the run does not run them again.
+    pub seeded: Vec<CaseRecord>,
 }
 
 /// The sweep file `path` (or the embedded default): the sweep, its text and its name in reports.
@@ -122,6 +125,7 @@ pub fn plan(a: &RunArgs) -> anyhow::Result<RunPlan> {
         measured,
         max_retries: a.max_retries,
         case_limit: Duration::from_secs_f64(60.0 * a.lease_minutes),
+        seeded: Vec::new(),
     })
 }
 

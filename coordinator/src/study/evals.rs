@@ -6,6 +6,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use anyhow::Context;
 use shared::config::overrides::{apply, Override};
@@ -14,6 +15,7 @@ use shared::sweep::{RunDir, SeriesSpec, SweepSpec};
 
 use super::design::Evaluation;
 use super::inputs::Ranged;
+use super::outcomes::Seed;
 use crate::input::bad;
 use crate::run_cmd::{self, RunArgs};
 
@@ -71,6 +73,11 @@ pub struct EvalFlags {
     /// Each case's time limit, minutes.
     #[arg(long, default_value_t = 30.0, value_parser = crate::input::lease_minutes)]
     pub lease_minutes: f64,
+    /// Another copy of this study's `outcomes.csv`: each case in it that an evaluation's journal
+    /// lacks is journalled as it is (its key checked), and only the rest run; for a study moved
+    /// to another machine without its run folders.
+    #[arg(long, value_name = "FILE")]
+    pub outcomes: Option<PathBuf>,
 }
 
 /// How the evaluations run.
@@ -84,6 +91,8 @@ pub struct RunOpts {
     pub max_retries: u32,
     /// Each case's time limit, minutes.
     pub lease_minutes: f64,
+    /// The cases of `--outcomes`.
+    pub seed: Option<Arc<Seed>>,
 }
 
 impl RunOpts {
@@ -104,6 +113,7 @@ impl RunOpts {
             tufts: cases.div_ceil(layers),
             max_retries: flags.max_retries,
             lease_minutes: flags.lease_minutes,
+            seed: flags.outcomes.as_deref().map(Seed::read).transpose()?.map(Arc::new),
         })
     }
 }
@@ -162,7 +172,19 @@ pub fn run(dir: &Path, name: &str, spec: &SweepSpec, total: usize, opts: &RunOpt
         shard: None,
     };
     tracing::info!(evaluation = name, out = %out.display(), "evaluation");
-    match run_cmd::run(&run_cmd::plan(&args)?) {
+    let mut plan = run_cmd::plan(&args)?;
+    if let Some(seed) = &opts.seed {
+        plan.seeded = seed.records(name, &plan.sweep, false)?;
+    }
+    let ran = run_cmd::run(&plan);
+    // The study's table of every case, kept current whatever the run's end.
+    if let Err(e) = super::outcomes::write(dir) {
+        if ran.is_ok() {
+            return Err(e);
+        }
+        tracing::warn!(error = %e, "outcomes.csv not written");
+    }
+    match ran {
         Ok(()) => Ok(()),
         Err(e) => match progress(&out, opts.tufts)? {
             done if done == total => {

@@ -5,8 +5,8 @@
 //! each study point.
 //!
 //! A study lives in its folder: `study.toml` (the plan, so that the same command resumes it and
-//! another study is refused), one sweep and run folder per evaluation under `evals/`, and the
-//! results (`sensitivity.csv` or `morris.csv`, `report.md`, `tornado.svg` or `morris.svg`). The
+//! another study is refused), one sweep and run folder per evaluation under `evals/`, every journalled case
+//! (`outcomes.csv`, which `--outcomes` starts another copy from), and the results (`sensitivity.csv` or `morris.csv`, `report.md`, `tornado.svg` or `morris.svg`). The
 //! cost is estimated from the plan before anything runs; `--eval I` runs one evaluation only (one
 //! Slurm array task, `slurm-array.sh`).
 
@@ -15,6 +15,7 @@ mod calibrate;
 mod design;
 mod evals;
 mod inputs;
+mod outcomes;
 mod output;
 mod plan;
 mod plot;
@@ -40,6 +41,7 @@ pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
     output_folder(&study.out, "--out")?;
     study.write_manifest()?;
     study.write_slurm_script()?;
+    outcomes::write(&study.out)?;
     study.log_estimate(&progress);
     let chosen: Vec<usize> = match args.eval {
         Some(i) => vec![i],

@@ -187,6 +187,9 @@ pub fn plan(a: &StudyArgs) -> anyhow::Result<Study> {
             return Err(bad(format!("--eval {i}: the study has evaluations 0 ..= {}", evaluations.len() - 1)));
         }
     }
+    if let Some(seed) = &opts.seed {
+        seed.check(evaluations.iter().map(|(e, s)| (e.name.as_str(), s)))?;
+    }
     let sequential = sequential(a, &design, &base, tufts)?;
     let base_hash = shared::sweep::fnv1a64(toml::to_string(&base.config)?.as_bytes());
     let study = Study { out, title, base_hash, inputs, points, tufts, layers, design, sequential, evaluations, opts };
@@ -343,11 +346,16 @@ impl Study {
             cmd.push(crate::slurm_cmd::quoted(Path::new(&a)));
         }
         let cwd = std::env::current_dir().context("the current folder")?;
+        // Slurm does not make the log's folder; without one the log lands in sbatch's folder.
+        let logs = self.out.join(crate::slurm_cmd::SLURM_DIR);
+        std::fs::create_dir_all(&logs).with_context(|| format!("creating {}", logs.display()))?;
+        let logs = logs.canonicalize().with_context(|| format!("resolving {}", logs.display()))?;
         let mut s = String::from("#!/bin/bash\n");
         let _ = writeln!(s, "#SBATCH --job-name=tuftsweep-study");
         let _ = writeln!(s, "#SBATCH --array=0-{}", self.evaluations.len() - 1);
         let _ = writeln!(s, "#SBATCH --cpus-per-task={}", self.opts.workers);
         let _ = writeln!(s, "#SBATCH --requeue");
+        let _ = writeln!(s, "#SBATCH --output={}", logs.join("%A_%a.log").display());
         let _ = writeln!(s, "# One evaluation a task; then the same command without --eval writes the results.");
         if self.evaluations.len() > SLURM_MAX_ARRAY {
             let _ = writeln!(
@@ -511,6 +519,13 @@ impl Study {
             writeln!(o, "{}", r.plan_line())?;
         }
         writeln!(o, "cases            {done} / {total} journalled, {} evaluations", self.evaluations.len())?;
+        if let Some(seed) = &self.opts.seed {
+            writeln!(
+                o,
+                "outcomes         {}: journalled as their evaluations start, not counted here",
+                seed.describe()
+            )?;
+        }
         let most = if self.sequential.is_some() { "at most" } else { "about" };
         writeln!(o, "left             {most} {} with {} workers ({basis})", hours(wall), self.opts.workers)?;
         if self.sequential.is_some() {

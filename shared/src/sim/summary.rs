@@ -49,6 +49,14 @@ impl CaseStatus {
 }
 
 impl Reason {
+    /// Every reason's name, in code order.
+    pub const NAMES: [&'static str; 4] = ["below_gauge", "no_carding_length", "all_columns", "no_fibre_gripped"];
+
+    /// The reason of name `name` ([`Self::name`]'s inverse).
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::NAMES.iter().position(|n| *n == name).and_then(|i| Self::from_code(i as u32 + 1))
+    }
+
     /// Its name, as `CaseResult`'s serde writes it (`below_gauge`, …).
     pub fn name(self) -> &'static str {
         match self {
@@ -192,6 +200,21 @@ impl CaseSummary {
         Self { key, status: CaseStatus::Done.code(), reason: Reason::AllColumns.code(), w_percent, ..Self::default() }
     }
 
+    /// A done case's summary as a study's `outcomes.csv` keeps it: its key, why it ended, W,
+    /// whether the teeth carded it and its time; the solver's statistics and the invariants zero
+    /// (a case journalled from another copy of the study, which ran it).
+    pub fn kept(key: u64, reason: Reason, w_percent: f64, carded: bool, seconds: f64) -> Self {
+        Self {
+            key,
+            status: CaseStatus::Done.code(),
+            reason: reason.code(),
+            w_percent,
+            carded,
+            seconds,
+            ..Self::default()
+        }
+    }
+
     /// The summary of a case that failed with `message` (an empty one says it had none).
     pub fn failed(key: u64, message: &str) -> Self {
         let message = if message.is_empty() { "failed without a message" } else { message };
@@ -303,6 +326,21 @@ mod tests {
         assert!(s.is_broken());
         let small_tip = CaseSummary::of(7, &r, 0.003);
         assert_eq!(small_tip.broken_text(), "gripped point 0.0102 mm off; carded point 0.0040 mm off");
+    }
+
+    #[test]
+    fn every_reason_is_found_by_its_name_and_a_kept_summary_by_what_it_keeps() {
+        for r in [Reason::BelowGauge, Reason::NoCardingLength, Reason::AllColumns, Reason::NoFibreGripped] {
+            assert_eq!(Reason::from_name(r.name()), Some(r));
+        }
+        assert_eq!(Reason::from_name("all columns"), None);
+        let s = CaseSummary::kept(9, Reason::NoFibreGripped, 41.5, true, 2.5);
+        assert!(s.is_done() && !s.is_broken());
+        assert_eq!(
+            (s.key, s.reason(), s.w_percent, s.carded, s.seconds),
+            (9, Some(Reason::NoFibreGripped), 41.5, true, 2.5)
+        );
+        assert_eq!((s.substeps, s.solver), (0, SolverStats::default()), "what it does not keep is zero");
     }
 
     #[test]
