@@ -3,8 +3,9 @@
 //! that says which configuration, tuft and layer it is. A modeller's table of the model's
 //! outputs; and what moves a study to another machine without its run folders.
 //!
-//! The study writes it at its start and each time an evaluation stops (done, failed or
-//! interrupted), from the journals, so a stopped study's folder holds it. `--outcomes FILE`
+//! The study writes it at its start, every [`REWRITE_EVERY`] while an evaluation runs and each
+//! time one stops (done, failed or interrupted), from the journals, so a stopped study's folder
+//! holds it, and a lost machine's copy is at most that old. `--outcomes FILE`
 //! starts the evaluations from another copy's file ([`Seed`]): each row whose case an
 //! evaluation's journal lacks is journalled as it is, its key checked against the plan's (the
 //! same model version, configuration, tuft and layer), and only the rest run. A seeded case keeps
@@ -13,6 +14,8 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::mpsc::{self, RecvTimeoutError};
+use std::time::Duration;
 
 use anyhow::Context;
 use shared::sim::{CaseSummary, Reason};
@@ -98,6 +101,29 @@ pub fn write(dir: &Path) -> anyhow::Result<()> {
     let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{OUTCOMES_CSV}: {}", e.error()))?;
     let path = dir.join(OUTCOMES_CSV);
     shared::files::write_atomic(&path, &bytes).with_context(|| format!("writing {}", path.display()))
+}
+
+/// How often a running evaluation rewrites `DIR/outcomes.csv`: a machine lost in the middle of an
+/// evaluation (a round-1 evaluation runs for an hour or more) leaves a copy at most this old.
+pub const REWRITE_EVERY: Duration = Duration::from_secs(300);
+
+/// Runs `f` (an evaluation's run), rewriting `DIR/outcomes.csv` every `every` while it runs. A
+/// rewrite that fails is logged, not fatal: the journals hold every case, and the rewrite at the
+/// evaluation's end says what is wrong.
+pub fn kept_current<T>(dir: &Path, every: Duration, f: impl FnOnce() -> T) -> T {
+    let (done, wait) = mpsc::channel::<()>();
+    std::thread::scope(|s| {
+        s.spawn(move || {
+            while wait.recv_timeout(every) == Err(RecvTimeoutError::Timeout) {
+                if let Err(e) = write(dir) {
+                    tracing::warn!(error = %format!("{e:#}"), "outcomes.csv not rewritten");
+                }
+            }
+        });
+        let out = f();
+        drop(done);
+        out
+    })
 }
 
 /// One row of a file read for `--outcomes`.
@@ -265,6 +291,7 @@ impl Seed {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::time::Instant;
 
     const ROW: &str = "base,900,8,0,3,00000000000000ab,done,all_columns,41.5,true,2.25,";
 
@@ -318,5 +345,27 @@ mod tests {
         }
         let err = format!("{:#}", read(&format!("{ROW}\n")).unwrap_err());
         assert!(err.contains("line 1: expected the header evaluation,speed_rpm"), "{err}");
+    }
+
+    #[test]
+    fn a_running_evaluation_rewrites_the_file_and_its_end_stops_the_rewrites_at_once() {
+        let dir = std::env::temp_dir().join(format!("tuftsweep-kept-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let file = dir.join(OUTCOMES_CSV);
+        let _ = std::fs::remove_file(&file);
+        let seen = kept_current(&dir, Duration::from_millis(20), || {
+            let start = Instant::now();
+            while !file.exists() && start.elapsed() < Duration::from_secs(10) {
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            file.exists()
+        });
+        assert!(seen, "no rewrite while the evaluation ran");
+        std::fs::remove_file(&file).unwrap();
+        let start = Instant::now();
+        assert_eq!(kept_current(&dir, Duration::from_secs(3600), || 7), 7);
+        assert!(start.elapsed() < Duration::from_secs(5), "the rewrites outlived the run: {:?}", start.elapsed());
+        assert!(!file.exists(), "a rewrite before the first period");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
