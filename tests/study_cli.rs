@@ -543,6 +543,7 @@ fn a_study_resumes_in_a_new_folder_from_its_outcomes_and_refuses_another_studys(
     let first = t.join("first");
     study_ok(&base, &first, &["--params", "mu", "--cases", "6"]);
     let file = first.join("outcomes.csv");
+    let given = std::fs::read_to_string(&file).unwrap();
     let (h, rows) = read_csv(&file);
     assert_eq!(h[..6], ["evaluation", "speed_rpm", "gauge_thou", "tuft", "layer", "key"]);
     assert_eq!(rows.len(), 18, "3 evaluations × tuft 0's 6 layers");
@@ -578,6 +579,18 @@ fn a_study_resumes_in_a_new_folder_from_its_outcomes_and_refuses_another_studys(
         "the moved study's table differs from the one grown in place"
     );
     assert_eq!(read_csv(&moved.join("outcomes.csv")).1.len(), 36);
+
+    // One evaluation run from the file (as a Slurm task runs one): the folder's file still holds
+    // every case it was given, the others' from the file, and the base's tuft 1 besides.
+    let one = t.join("one");
+    let copy = t.join("given.csv");
+    std::fs::write(&copy, &given).unwrap();
+    study_ok(&base, &one, &["--params", "mu", "--cases", "12", "--eval", "0", "--outcomes", s(&copy)]);
+    let kept = std::fs::read_to_string(one.join("outcomes.csv")).unwrap();
+    assert_eq!(kept.lines().count(), 1 + 12 + 6 + 6, "{kept}");
+    for line in given.lines() {
+        assert!(kept.lines().any(|l| l == line), "a case of the file is not in the new folder's: {line}");
+    }
 
     // Refused, exit 2, nothing written: another study's file (μ's low end moved: other keys), an
     // evaluation the study does not have, a damaged field, a missing header.

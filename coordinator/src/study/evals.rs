@@ -176,9 +176,11 @@ pub fn run(dir: &Path, name: &str, spec: &SweepSpec, total: usize, opts: &RunOpt
     if let Some(seed) = &opts.seed {
         plan.seeded = seed.records(name, &plan.sweep, false)?;
     }
-    let ran = super::outcomes::kept_current(dir, super::outcomes::REWRITE_EVERY, || run_cmd::run(&plan));
+    let ran = super::outcomes::kept_current(dir, opts.seed.as_deref(), super::outcomes::REWRITE_EVERY, || {
+        run_cmd::run(&plan)
+    });
     // The study's table of every case, kept current whatever the run's end.
-    if let Err(e) = super::outcomes::write(dir) {
+    if let Err(e) = super::outcomes::write(dir, opts.seed.as_deref()) {
         if ran.is_ok() {
             return Err(e);
         }

@@ -41,7 +41,7 @@ pub fn sensitivity(args: &StudyArgs) -> anyhow::Result<()> {
     output_folder(&study.out, "--out")?;
     study.write_manifest()?;
     study.write_slurm_script()?;
-    outcomes::write(&study.out)?;
+    outcomes::write(&study.out, study.opts.seed.as_deref())?;
     study.log_estimate(&progress);
     let chosen: Vec<usize> = match args.eval {
         Some(i) => vec![i],

@@ -12,7 +12,7 @@
 //! only this file's columns: its solver statistics and invariants are zero in the evaluation's
 //! own report, and its attempts 0 (it ran elsewhere).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc::{self, RecvTimeoutError};
 use std::time::Duration;
@@ -55,47 +55,70 @@ fn num(x: f64) -> String {
     }
 }
 
+/// Its 12 fields of case `r` of evaluation `name` at `speed_rpm`/`gauge_thou`.
+fn fields(
+    name: &str,
+    speed_rpm: f64,
+    gauge_thou: f64,
+    tuft: u32,
+    layer: u32,
+    key: CaseKey,
+    s: &CaseSummary,
+) -> [String; 12] {
+    [
+        name.to_owned(),
+        num(speed_rpm),
+        num(gauge_thou),
+        tuft.to_string(),
+        layer.to_string(),
+        key.to_string(),
+        s.status().name().to_owned(),
+        s.reason().map_or("", Reason::name).to_owned(),
+        if s.is_done() { num(s.w_percent) } else { String::new() },
+        s.carded.to_string(),
+        num(s.seconds),
+        s.failure().unwrap_or_default().to_owned(),
+    ]
+}
+
 /// Writes `DIR/outcomes.csv` from the journals of every evaluation under `DIR/evals/` (by name,
-/// then point, tuft and layer). A folder with no evaluation yet writes only the header.
-pub fn write(dir: &Path) -> anyhow::Result<()> {
+/// then point, tuft and layer), and the rows of `seed` (`--outcomes`) no journal holds yet, as the
+/// file gave them: a seeded study's file holds every case it was given from its start, not only
+/// those of the evaluations it has started, so a copy taken from it never loses any. A folder with
+/// no evaluation and no seed writes only the header.
+pub fn write(dir: &Path, seed: Option<&Seed>) -> anyhow::Result<()> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(HEADER)?;
     let evals = dir.join(EVALS_DIR);
-    let mut names: Vec<String> = match std::fs::read_dir(&evals) {
+    let mut names: BTreeSet<String> = match std::fs::read_dir(&evals) {
         Ok(entries) => entries
             .filter_map(|e| e.ok())
             .filter_map(|e| e.file_name().to_str().and_then(|n| n.strip_suffix(".toml")).map(str::to_owned))
             .collect(),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => BTreeSet::new(),
         Err(e) => return Err(e).with_context(|| format!("reading {}", evals.display())),
     };
-    names.sort();
+    names.extend(seed.iter().flat_map(|s| s.rows.keys().cloned()));
     for name in names {
+        let mut journalled = BTreeSet::new();
         let run = evals.join(&name);
-        let Ok(dir) = RunDir::open(&run) else { continue };
-        let (spec, _) = SweepSpec::load(&evals.join(format!("{name}.toml"))).map_err(|e| bad(e.to_string()))?;
-        let plan = spec.plan(None, None).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
-        let mut records: Vec<CaseRecord> = dir.finished()?.into_values().collect();
-        records.sort_by_key(|r| (r.point, r.tuft, r.layer));
-        for r in records {
-            let Some(p) = plan.points.get(r.point as usize) else {
-                anyhow::bail!("{}: a case at point {} that its sweep does not have", run.display(), r.point);
-            };
-            let s = &r.summary;
-            w.write_record([
-                name.clone(),
-                num(p.at.speed_rpm),
-                num(p.at.gauge_thou),
-                r.tuft.to_string(),
-                r.layer.to_string(),
-                r.key().to_string(),
-                s.status().name().to_owned(),
-                s.reason().map_or("", Reason::name).to_owned(),
-                if s.is_done() { num(s.w_percent) } else { String::new() },
-                s.carded.to_string(),
-                num(s.seconds),
-                s.failure().unwrap_or_default().to_owned(),
-            ])?;
+        if let Ok(dir) = RunDir::open(&run) {
+            let (spec, _) = SweepSpec::load(&evals.join(format!("{name}.toml"))).map_err(|e| bad(e.to_string()))?;
+            let plan = spec.plan(None, None).map_err(|e| bad(format!("evaluation {name}: {e}")))?;
+            let mut records: Vec<CaseRecord> = dir.finished()?.into_values().collect();
+            records.sort_by_key(|r| (r.point, r.tuft, r.layer));
+            for r in records {
+                let Some(p) = plan.points.get(r.point as usize) else {
+                    anyhow::bail!("{}: a case at point {} that its sweep does not have", run.display(), r.point);
+                };
+                journalled.insert(r.key());
+                w.write_record(fields(&name, p.at.speed_rpm, p.at.gauge_thou, r.tuft, r.layer, r.key(), &r.summary))?;
+            }
+        }
+        for r in seed.and_then(|s| s.rows.get(&name)).into_iter().flatten() {
+            if !journalled.contains(&r.key) {
+                w.write_record(fields(&name, r.speed_rpm, r.gauge_thou, r.tuft, r.layer, r.key, &r.summary))?;
+            }
         }
     }
     let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("{OUTCOMES_CSV}: {}", e.error()))?;
@@ -110,12 +133,12 @@ pub const REWRITE_EVERY: Duration = Duration::from_secs(300);
 /// Runs `f` (an evaluation's run), rewriting `DIR/outcomes.csv` every `every` while it runs. A
 /// rewrite that fails is logged, not fatal: the journals hold every case, and the rewrite at the
 /// evaluation's end says what is wrong.
-pub fn kept_current<T>(dir: &Path, every: Duration, f: impl FnOnce() -> T) -> T {
+pub fn kept_current<T>(dir: &Path, seed: Option<&Seed>, every: Duration, f: impl FnOnce() -> T) -> T {
     let (done, wait) = mpsc::channel::<()>();
     std::thread::scope(|s| {
         s.spawn(move || {
             while wait.recv_timeout(every) == Err(RecvTimeoutError::Timeout) {
-                if let Err(e) = write(dir) {
+                if let Err(e) = write(dir, seed) {
                     tracing::warn!(error = %format!("{e:#}"), "outcomes.csv not rewritten");
                 }
             }
@@ -348,12 +371,24 @@ mod tests {
     }
 
     #[test]
+    fn a_seeded_folder_writes_the_rows_no_journal_holds_as_it_was_given_them() {
+        let text = with(&format!("{ROW}\nmu-low,900,8,1,2,00000000000000cd,failed,,,false,0,lease expired"));
+        let dir = std::env::temp_dir().join(format!("tuftsweep-seeded-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        write(&dir, Some(&read(&text).unwrap())).unwrap();
+        assert_eq!(std::fs::read_to_string(dir.join(OUTCOMES_CSV)).unwrap(), text);
+        write(&dir, None).unwrap();
+        assert_eq!(std::fs::read_to_string(dir.join(OUTCOMES_CSV)).unwrap(), format!("{}\n", HEADER.join(",")));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
     fn a_running_evaluation_rewrites_the_file_and_its_end_stops_the_rewrites_at_once() {
         let dir = std::env::temp_dir().join(format!("tuftsweep-kept-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join(OUTCOMES_CSV);
         let _ = std::fs::remove_file(&file);
-        let seen = kept_current(&dir, Duration::from_millis(20), || {
+        let seen = kept_current(&dir, None, Duration::from_millis(20), || {
             let start = Instant::now();
             while !file.exists() && start.elapsed() < Duration::from_secs(10) {
                 std::thread::sleep(Duration::from_millis(5));
@@ -363,7 +398,7 @@ mod tests {
         assert!(seen, "no rewrite while the evaluation ran");
         std::fs::remove_file(&file).unwrap();
         let start = Instant::now();
-        assert_eq!(kept_current(&dir, Duration::from_secs(3600), || 7), 7);
+        assert_eq!(kept_current(&dir, None, Duration::from_secs(3600), || 7), 7);
         assert!(start.elapsed() < Duration::from_secs(5), "the rewrites outlived the run: {:?}", start.elapsed());
         assert!(!file.exists(), "a rewrite before the first period");
         std::fs::remove_dir_all(&dir).unwrap();

@@ -290,7 +290,7 @@ pub fn calibrate(a: &CalibrateArgs) -> anyhow::Result<()> {
     }
     output_folder(&c.out, "--out")?;
     write_manifest(&c.out, &c.manifest)?;
-    super::outcomes::write(&c.out)?;
+    super::outcomes::write(&c.out, c.opts.seed.as_deref())?;
     tracing::info!(budget = c.budget, cases = c.cases_per_eval(), at_most = %hours(most), "calibration");
     if most > 3.0 * 3600.0 {
         tracing::warn!(
