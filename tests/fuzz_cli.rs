@@ -1,9 +1,9 @@
 //! A fuzz harness of our own over everything the program reads from a user: sweep files,
-//! configuration files, LCP files, measured files, a study's outcomes files and flags (issue 29). Each input is a real file
-//! mutated a few times (numbers swapped for extremes, lines deleted, duplicated or swapped, bytes
-//! flipped, the file cut short), given to the real binary with a time limit of its own; the run
-//! must end within that limit with exit code 0, 1 (it ran and something failed) or 2 (bad
-//! input) — never a panic, an abort, a signal or a hang.
+//! configuration files, LCP files, measured files, a study's outcomes files and flags (issue 29).
+//! Each input is a real file mutated a few times (numbers swapped for extremes, lines deleted,
+//! duplicated or swapped, bytes flipped, the file cut short), given to the real binary with a
+//! time limit of its own; the run must end within that limit with exit code 0, 1 (it ran and
+//! something failed) or 2 (bad input) — never a panic, an abort, a signal or a hang.
 //!
 //! `TUFTSWEEP_FUZZ_CASES` sets the number of inputs (default 40, what `cargo test` runs) and
 //! `TUFTSWEEP_FUZZ_SEED` the seed (default 29); every input is reproducible from the seed and its

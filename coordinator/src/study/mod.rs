@@ -5,9 +5,10 @@
 //! each study point.
 //!
 //! A study lives in its folder: `study.toml` (the plan, so that the same command resumes it and
-//! another study is refused), one sweep and run folder per evaluation under `evals/`, every journalled case
-//! (`outcomes.csv`, which `--outcomes` starts another copy from), and the results (`sensitivity.csv` or `morris.csv`, `report.md`, `tornado.svg` or `morris.svg`). The
-//! cost is estimated from the plan before anything runs; `--eval I` runs one evaluation only (one
+//! another study is refused), one sweep and run folder per evaluation under `evals/`, every
+//! journalled case (`outcomes.csv`, which `--outcomes` starts another copy from), and the results
+//! (`sensitivity.csv` or `morris.csv`, `report.md`, `tornado.svg` or `morris.svg`). The cost is
+//! estimated from the plan before anything runs; `--eval I` runs one evaluation only (one
 //! Slurm array task, `slurm-array.sh`).
 
 mod analysis;

@@ -181,7 +181,7 @@ impl Seed {
             _ => return Err(at(1, format!("expected the header {}", HEADER.join(",")))),
         }
         let mut rows: BTreeMap<String, Vec<Row>> = BTreeMap::new();
-        let mut seen = std::collections::BTreeSet::new();
+        let mut seen = BTreeSet::new();
         for (i, rec) in records.enumerate() {
             let line = i + 2;
             let rec = rec.map_err(|e| at(line, e.to_string()))?;

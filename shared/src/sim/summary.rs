@@ -49,7 +49,7 @@ impl CaseStatus {
 }
 
 impl Reason {
-    /// Every reason's name, in code order.
+    /// Every reason's name, in code order (its code − 1 is its index): declared once, here.
     pub const NAMES: [&'static str; 4] = ["below_gauge", "no_carding_length", "all_columns", "no_fibre_gripped"];
 
     /// The reason of name `name` ([`Self::name`]'s inverse).
@@ -59,12 +59,7 @@ impl Reason {
 
     /// Its name, as `CaseResult`'s serde writes it (`below_gauge`, …).
     pub fn name(self) -> &'static str {
-        match self {
-            Reason::BelowGauge => "below_gauge",
-            Reason::NoCardingLength => "no_carding_length",
-            Reason::AllColumns => "all_columns",
-            Reason::NoFibreGripped => "no_fibre_gripped",
-        }
+        Self::NAMES[self.code() as usize - 1]
     }
 
     fn code(self) -> u32 {
